@@ -1,0 +1,76 @@
+"""PA10-7C constants and plant construction.
+
+The numbers here are the vendor's (functional specification table 2-1); the
+model file ``models/pa10.urdf`` carries the same limits and records where its
+masses and inertias come from.
+"""
+
+from pathlib import Path
+
+import numpy as np
+
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import ModelInstanceIndex
+
+JOINT_NAMES = ("S1", "S2", "S3", "E1", "E2", "W1", "W2")
+NUM_JOINTS = len(JOINT_NAMES)
+
+# Software limits (rad), symmetric about zero.
+POSITION_LIMITS = np.deg2rad([177.0, 94.0, 174.0, 137.0, 255.0, 165.0, 255.0])
+# Maximum joint speeds (rad/s).
+VELOCITY_LIMITS = np.array([1.0, 1.0, 1.0, 2.0, 2 * np.pi, 2 * np.pi, 2 * np.pi])
+
+# Vendor link lengths (mm).
+SHOULDER_HEIGHT_MM = 317.0
+UPPER_ARM_MM = 450.0
+FOREARM_MM = 480.0
+WRIST_MM = 80.0
+
+FLANGE_FRAME_NAME = "flange"
+BASE_FRAME_NAME = "base"
+
+
+def ModelDirectory() -> Path:
+    """The directory holding ``pa10.urdf`` and ``package.xml``.
+
+    In a checkout it is ``models/`` beside the package; in an installed wheel
+    it is ``pa10drake/models``.
+    """
+    here = Path(__file__).resolve().parent
+    for candidate in (here / "models", here.parent / "models"):
+        if (candidate / "pa10.urdf").is_file():
+            return candidate
+    raise FileNotFoundError(
+        f"pa10.urdf not found in {here / 'models'} or {here.parent / 'models'}")
+
+
+def ModelFile() -> Path:
+    """The PA10-7C model file."""
+    return ModelDirectory() / "pa10.urdf"
+
+
+def AddPa10(plant: MultibodyPlant, *, name: str = "pa10") -> ModelInstanceIndex:
+    """Adds a PA10 to an unfinalized ``plant`` with its base welded to the
+    world frame, and returns its model instance."""
+    parser = Parser(plant)
+    parser.SetAutoRenaming(True)
+    parser.package_map().AddPackageXml(str(ModelDirectory() / "package.xml"))
+    (instance,) = parser.AddModels(str(ModelFile()))
+    if name != "pa10":
+        plant.RenameModelInstance(instance, name)
+    plant.WeldFrames(plant.world_frame(),
+                     plant.GetFrameByName(BASE_FRAME_NAME, instance))
+    return instance
+
+
+def MakePa10Plant(time_step: float = 0.0) -> MultibodyPlant:
+    """A finalized MultibodyPlant holding one PA10, base welded to the world.
+
+    The world frame is the PA10 base frame; the frame ``flange`` is the
+    mechanical interface; the joints are named S1..W2.
+    """
+    plant = MultibodyPlant(time_step=time_step)
+    AddPa10(plant)
+    plant.Finalize()
+    return plant
