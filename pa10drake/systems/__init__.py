@@ -1,5 +1,18 @@
-"""The specification's components, one Drake LeafSystem per file."""
+"""The specification's components, one Drake system per file."""
 
+from pa10drake.systems.arm_simulator import ArmSimulator
+from pa10drake.systems.coordinate_transform import CoordinateTransform
 from pa10drake.systems.forward_kinematics import ForwardKinematics
+from pa10drake.systems.frame_controller import FrameController
+from pa10drake.systems.jacobian_inverse import JacobianInverse
+from pa10drake.systems.jacobian_transform import JacobianTransform
+from pa10drake.systems.joint_integrator import JointIntegrator
+from pa10drake.systems.joint_jacobian import JointJacobian
+from pa10drake.systems.mixer import Mixer
+from pa10drake.systems.move_command import MoveCommand
 
-__all__ = ["ForwardKinematics"]
+__all__ = [
+    "ArmSimulator", "CoordinateTransform", "ForwardKinematics",
+    "FrameController", "JacobianInverse", "JacobianTransform",
+    "JointIntegrator", "JointJacobian", "Mixer", "MoveCommand",
+]

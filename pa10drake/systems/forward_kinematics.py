@@ -39,12 +39,13 @@ class ForwardKinematics(LeafSystem):
     expressed in the base frame.
 
     The tool frame in the flange frame is a numeric parameter (identity by
-    default), set with ``set_tool``; each Context carries its own. The plant
+    default, or ``tool``), set with ``set_tool``; each Context carries its
+    own. The plant
     Context used for the kinematics lives in a cache entry of this system's
     Context, so Contexts never share it.
     """
 
-    def __init__(self, plant=None):
+    def __init__(self, plant=None, *, tool=IDENTITY_FRAME):
         super().__init__()
         self.set_name("pa10fk")
         self._plant = plant if plant is not None else MakePa10Plant()
@@ -56,7 +57,7 @@ class ForwardKinematics(LeafSystem):
                 f"{self._plant.num_positions()}")
 
         self._tool_index = self.DeclareNumericParameter(
-            BasicVector(IDENTITY_FRAME))
+            BasicVector(validate_frame(tool, "pa10fk tool")))
         self._th = self.DeclareVectorInputPort("th", NUM_JOINTS)
 
         def allocate():

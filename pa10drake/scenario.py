@@ -1,0 +1,167 @@
+"""Scenarios: what a diagram is built from, loaded from YAML.
+
+Loaded with Drake's ``yaml_load_typed`` into the dataclasses below; unknown
+keys are refused. Lengths are in mm, angles in degrees (rpy: Drake's
+RollPitchYaw, about the fixed x, y, z axes in turn).
+"""
+
+import dataclasses
+from dataclasses import field
+from pathlib import Path
+
+import numpy as np
+
+from pydrake.common.yaml import yaml_load_typed
+from pydrake.math import RigidTransform, RollPitchYaw
+
+from pa10drake.frames import frame_from_transform
+from pa10drake.pa10 import NUM_JOINTS, POSITION_LIMITS
+
+ARM_KINDS = ("kinematic", "dynamic", "hardware")
+DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
+
+
+@dataclasses.dataclass
+class Pose:
+    """A frame: position in mm, orientation as roll-pitch-yaw in degrees."""
+    xyz_mm: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    rpy_deg: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+    def transform(self) -> RigidTransform:
+        return RigidTransform(RollPitchYaw(np.deg2rad(self.rpy_deg)),
+                              np.asarray(self.xyz_mm) / 1000.0)
+
+    def frame(self) -> np.ndarray:
+        """The 12-value frame (mm)."""
+        return frame_from_transform(self.transform())
+
+
+@dataclasses.dataclass
+class FrameControllerParams:
+    """frm_ctrl's parameters (the specification's defaults)."""
+    k_pv: float = 1.0
+    v_m: float = 200.0
+    k_pr: float = 200.0
+    tolerance: float = 1.0
+
+
+@dataclasses.dataclass
+class MixerWeights:
+    cartesian: list[float] = field(default_factory=lambda: [1.0] * 6)
+    joint: list[float] = field(default_factory=lambda: [0.0] * NUM_JOINTS)
+
+
+@dataclasses.dataclass
+class Arm:
+    """Which arm the control diagram drives."""
+    kind: str = "kinematic"
+    lcm_url: str = DEFAULT_LCM_URL
+
+
+def _default_waypoints():
+    # A tour around the default start pose (tool at about 955 520 337 mm in
+    # the world, rpy 0 0 -15): up and across, out and tilted, in and
+    # rolled, and back.
+    return [
+        Pose(xyz_mm=[950.0, 720.0, 500.0], rpy_deg=[0.0, 0.0, 15.0]),
+        Pose(xyz_mm=[1100.0, 400.0, 300.0], rpy_deg=[0.0, 15.0, -15.0]),
+        Pose(xyz_mm=[800.0, 300.0, 450.0], rpy_deg=[20.0, 0.0, -45.0]),
+        Pose(xyz_mm=[950.0, 520.0, 340.0], rpy_deg=[0.0, 0.0, -15.0]),
+    ]
+
+
+@dataclasses.dataclass
+class Scenario:
+    """Everything MakeRmrcDiagram and the command line need."""
+    time_step: float = 0.001
+    duration: float = 30.0
+    initial_joint_angles_deg: list[float] = field(
+        default_factory=lambda: [0.0, 30.0, 0.0, 90.0, 0.0, 60.0, 0.0])
+    base_in_world: Pose = field(default_factory=lambda: Pose(
+        xyz_mm=[400.0, 200.0, 100.0], rpy_deg=[0.0, 0.0, 30.0]))
+    # The specification's tool: 150 mm along flange z, Ry(pi) Rz(pi/4).
+    tool: Pose = field(default_factory=lambda: Pose(
+        xyz_mm=[0.0, 0.0, 150.0], rpy_deg=[0.0, 180.0, 45.0]))
+    frm_ctrl: FrameControllerParams = field(
+        default_factory=FrameControllerParams)
+    mixer: MixerWeights = field(default_factory=MixerWeights)
+    # Joint velocities (rad/s) fed to j_jacob, i.e. the mixer's joint task.
+    joint_velocity: list[float] = field(
+        default_factory=lambda: [0.0] * NUM_JOINTS)
+    waypoints: list[Pose] = field(default_factory=_default_waypoints)
+    dwell_time: float = 0.5
+    loop_waypoints: bool = False
+    arm: Arm = field(default_factory=Arm)
+    meshcat: bool = True
+
+    def initial_positions(self) -> np.ndarray:
+        return np.deg2rad(self.initial_joint_angles_deg)
+
+
+def _check(condition, message):
+    if not condition:
+        raise ValueError(f"scenario: {message}")
+
+
+def _check_pose(pose: Pose, name: str):
+    for key in ("xyz_mm", "rpy_deg"):
+        values = np.asarray(getattr(pose, key), dtype=float)
+        _check(values.shape == (3,) and np.all(np.isfinite(values)),
+               f"{name}.{key} must be 3 finite numbers, got "
+               f"{getattr(pose, key)}")
+
+
+def ValidateScenario(scenario: Scenario) -> Scenario:
+    """Returns ``scenario`` after checking every field; raises ValueError
+    naming the field and the value otherwise."""
+    _check(np.isfinite(scenario.time_step) and scenario.time_step > 0,
+           f"time_step must be > 0, got {scenario.time_step}")
+    _check(np.isfinite(scenario.duration) and scenario.duration > 0,
+           f"duration must be > 0, got {scenario.duration}")
+    q0 = np.asarray(scenario.initial_joint_angles_deg, dtype=float)
+    _check(q0.shape == (NUM_JOINTS,) and np.all(np.isfinite(q0)),
+           f"initial_joint_angles_deg must be {NUM_JOINTS} finite angles, "
+           f"got {scenario.initial_joint_angles_deg}")
+    _check(np.all(np.abs(np.deg2rad(q0)) <= POSITION_LIMITS),
+           f"initial_joint_angles_deg {q0.tolist()} pass a software limit "
+           f"{np.rad2deg(POSITION_LIMITS).round(1).tolist()}")
+    _check_pose(scenario.base_in_world, "base_in_world")
+    _check_pose(scenario.tool, "tool")
+    for name in ("k_pv", "v_m", "k_pr", "tolerance"):
+        value = getattr(scenario.frm_ctrl, name)
+        _check(np.isfinite(value) and value > 0,
+               f"frm_ctrl.{name} must be > 0, got {value}")
+    for name, rows in (("cartesian", 6), ("joint", NUM_JOINTS)):
+        w = np.asarray(getattr(scenario.mixer, name), dtype=float)
+        _check(w.size in (1, rows) and np.all(np.isfinite(w))
+               and np.all(w >= 0),
+               f"mixer.{name} must be 1 or {rows} finite weights >= 0, got "
+               f"{getattr(scenario.mixer, name)}")
+    qdot = np.asarray(scenario.joint_velocity, dtype=float)
+    _check(qdot.shape == (NUM_JOINTS,) and np.all(np.isfinite(qdot)),
+           f"joint_velocity must be {NUM_JOINTS} finite numbers, got "
+           f"{scenario.joint_velocity}")
+    for i, pose in enumerate(scenario.waypoints):
+        _check_pose(pose, f"waypoints[{i}]")
+    _check(np.isfinite(scenario.dwell_time) and scenario.dwell_time >= 0,
+           f"dwell_time must be >= 0, got {scenario.dwell_time}")
+    _check(scenario.arm.kind in ARM_KINDS,
+           f"arm.kind must be one of {ARM_KINDS}, got {scenario.arm.kind!r}")
+    return scenario
+
+
+def LoadScenario(filename=None, data=None) -> Scenario:
+    """Loads a Scenario from a YAML file or string; with neither, the
+    embedded default (the tour of ``diagrams/simulation.yaml``)."""
+    if filename is None and data is None:
+        return ValidateScenario(Scenario())
+    if filename is not None:
+        path = Path(filename)
+        if not path.is_file():
+            raise ValueError(f"scenario: no such file {path}")
+        data = path.read_text()
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=data)
+    except RuntimeError as e:
+        raise ValueError(f"scenario: {e}") from None
+    return ValidateScenario(scenario)

@@ -1,0 +1,119 @@
+"""Builders of the specification's diagrams (figure 2-1: simulation)."""
+
+import dataclasses
+
+import numpy as np
+
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+from pa10drake.scenario import LoadScenario, Scenario, ValidateScenario
+from pa10drake.systems import (
+    ArmSimulator, CoordinateTransform, ForwardKinematics, FrameController,
+    JacobianInverse, JacobianTransform, JointJacobian, Mixer, MoveCommand)
+
+# Loggers MakeRmrcDiagram(log=True) adds: name → (system, output port).
+LOGGED_SIGNALS = {
+    "th": ("vel_7dof", "th"),
+    "vel": ("jinv", "vel"),
+    "frame": ("coord_trans", "out"),
+    "target": ("move", "frame"),
+    "state": ("frm_ctrl", "state"),
+}
+
+
+@dataclasses.dataclass
+class RmrcSystems:
+    """The systems AddRmrc added, by seed name."""
+    move: MoveCommand
+    frm_ctrl: FrameController
+    coord_trans: CoordinateTransform
+    pa10fk: ForwardKinematics
+    tr_jacob: JacobianTransform
+    mixer: Mixer
+    jinv: JacobianInverse
+    j_jacob: JointJacobian
+    arm: object
+    joint_velocity: ConstantVectorSource
+
+
+def MakeArm(scenario: Scenario):
+    """The arm of the scenario: vel_7dof in either simulated mode."""
+    if scenario.arm.kind in ("kinematic", "dynamic"):
+        return ArmSimulator(mode=scenario.arm.kind,
+                            initial_positions=scenario.initial_positions(),
+                            time_step=scenario.time_step)
+    raise ValueError(f"scenario: arm.kind {scenario.arm.kind!r} is not a "
+                     f"simulated arm")
+
+
+def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
+            arm=None) -> RmrcSystems:
+    """Adds the RMRC figure to ``builder`` and wires it:
+    move → frm_ctrl ← coord_trans ← pa10fk.frame; frm_ctrl.vel, pa10fk.jacob
+    → tr_jacob → mixer.cartesian; j_jacob → mixer.joint; mixer → jinv → arm;
+    arm.th2 → pa10fk. The base-in-world frame goes to coord_trans and
+    tr_jacob, the tool to pa10fk, targets are in the world frame."""
+    ValidateScenario(scenario)
+    X_WB = scenario.base_in_world.frame()
+    params = scenario.frm_ctrl
+    add = builder.AddSystem
+    systems = RmrcSystems(
+        move=add(MoveCommand(
+            waypoints=[w.frame() for w in scenario.waypoints],
+            dwell_time=scenario.dwell_time, loop=scenario.loop_waypoints,
+            period=scenario.time_step)),
+        frm_ctrl=add(FrameController(
+            k_pv=params.k_pv, v_m=params.v_m, k_pr=params.k_pr,
+            tolerance=params.tolerance)),
+        coord_trans=add(CoordinateTransform(trans=X_WB)),
+        pa10fk=add(ForwardKinematics(tool=scenario.tool.frame())),
+        tr_jacob=add(JacobianTransform(trans=X_WB)),
+        mixer=add(Mixer(cartesian_weight=scenario.mixer.cartesian,
+                        joint_weight=scenario.mixer.joint)),
+        jinv=add(JacobianInverse()),
+        j_jacob=add(JointJacobian()),
+        arm=add(arm if arm is not None else MakeArm(scenario)),
+        joint_velocity=builder.AddNamedSystem(
+            "joint_velocity",
+            ConstantVectorSource(np.asarray(scenario.joint_velocity, float))),
+    )
+    connect = builder.Connect
+    s = systems
+    connect(s.move.GetOutputPort("frame"), s.frm_ctrl.GetInputPort("ref_frm"))
+    connect(s.pa10fk.GetOutputPort("frame"), s.coord_trans.GetInputPort("in"))
+    connect(s.coord_trans.GetOutputPort("out"),
+            s.frm_ctrl.GetInputPort("cur_frm"))
+    connect(s.frm_ctrl.GetOutputPort("state"), s.move.GetInputPort("state"))
+    connect(s.frm_ctrl.GetOutputPort("vel"), s.tr_jacob.GetInputPort("vel"))
+    connect(s.pa10fk.GetOutputPort("jacob"), s.tr_jacob.GetInputPort("jacob"))
+    connect(s.tr_jacob.GetOutputPort("y_jacob"),
+            s.mixer.GetInputPort("cartesian"))
+    connect(s.joint_velocity.get_output_port(), s.j_jacob.GetInputPort("vel"))
+    connect(s.j_jacob.GetOutputPort("y_jacob"), s.mixer.GetInputPort("joint"))
+    connect(s.mixer.GetOutputPort("out"), s.jinv.GetInputPort("y_jacob"))
+    connect(s.jinv.GetOutputPort("vel"), s.arm.GetInputPort("vel"))
+    connect(s.arm.GetOutputPort("th2"), s.pa10fk.GetInputPort("th"))
+    return systems
+
+
+def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
+                    log: bool = False) -> Diagram:
+    """The specification's figure as a Diagram named "rmrc".
+
+    ``scenario`` defaults to the embedded default tour. With ``log``, vector
+    loggers named ``log_th``, ``log_vel``, ``log_frame``, ``log_target`` and
+    ``log_state`` record every step (see LOGGED_SIGNALS).
+    """
+    scenario = scenario if scenario is not None else LoadScenario()
+    builder = DiagramBuilder()
+    systems = AddRmrc(builder, scenario)
+    if log:
+        for name, (system, port) in LOGGED_SIGNALS.items():
+            logger = LogVectorOutput(
+                getattr(systems, "arm" if system == "vel_7dof" else system)
+                .GetOutputPort(port), builder, scenario.time_step)
+            logger.set_name(f"log_{name}")
+    diagram = builder.Build()
+    diagram.set_name("rmrc")
+    return diagram

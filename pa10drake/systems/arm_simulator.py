@@ -1,0 +1,133 @@
+"""vel_7dof: the 7-axis arm simulator, kinematic or dynamic."""
+
+import numpy as np
+
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import PdControllerGains
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import Demultiplexer
+
+from pa10drake.pa10 import (
+    JOINT_NAMES, NUM_JOINTS, POSITION_LIMITS, VELOCITY_LIMITS, AddPa10,
+    MakePa10Plant)
+from pa10drake.systems.joint_integrator import JointIntegrator
+
+MODES = ("kinematic", "dynamic")
+
+# Dynamic mode: the servo's bandwidth (rad/s; critically damped per joint)
+# and the command shaping that keeps the lagging arm inside the limits.
+SERVO_BANDWIDTH = 2 * np.pi * 8.0
+DYNAMIC_SPEED_MARGIN = 0.9
+DYNAMIC_POSITION_MARGIN = np.deg2rad(0.5)
+# Command acceleration limits (rad/s^2) in dynamic mode: our choice, about
+# what the PA10's servo amplifiers deliver without saturating.
+DYNAMIC_ACCELERATION_LIMITS = np.array([5.0, 5.0, 8.0, 8.0, 20.0, 20.0, 20.0])
+
+
+class ArmSimulator(Diagram):
+    """The arm under joint velocity commands: vel → th, th2.
+
+    .. pydrake_system::
+
+        name: vel_7dof
+        input_ports:
+        - vel
+        output_ports:
+        - th
+        - th2
+
+    ``th`` and ``th2`` carry the same joint angles (rad), as in the
+    specification (one for the display, one for pa10fk).
+
+    * ``mode="kinematic"``: exact discrete integration of the commanded
+      velocities every ``time_step``, each clipped to the PA10's speed limit
+      and the angle clamped to its software limit.
+    * ``mode="dynamic"``: a discrete MultibodyPlant of the PA10 (the model's
+      masses, gravity, reflected motor inertia, effort limits) whose joints
+      are servoed by Drake's PD-controlled actuators to the integrated
+      command. Tracking lag and gravity sag are real. The command is shaped
+      so the lagging arm stays within the limits: speed at 90% of the limit,
+      acceleration-limited, braking before a software limit that is moved
+      0.5° inward.
+
+    Both modes start at ``initial_positions`` (default zero).
+    """
+
+    def __init__(self, mode="kinematic", initial_positions=None,
+                 time_step=1e-3):
+        super().__init__()
+        if mode not in MODES:
+            raise ValueError(f"vel_7dof: mode must be one of {MODES}, got "
+                             f"{mode!r}")
+        self._mode = mode
+        builder = DiagramBuilder()
+        if mode == "kinematic":
+            integrator = builder.AddSystem(JointIntegrator(
+                initial_positions=initial_positions, period=time_step))
+            builder.ExportInput(integrator.GetInputPort("vel"), "vel")
+            position = integrator.GetOutputPort("position")
+            self._plant = None
+        else:
+            integrator = builder.AddSystem(JointIntegrator(
+                initial_positions=initial_positions, period=time_step,
+                position_limits=POSITION_LIMITS - DYNAMIC_POSITION_MARGIN,
+                velocity_limits=DYNAMIC_SPEED_MARGIN * VELOCITY_LIMITS,
+                acceleration_limits=DYNAMIC_ACCELERATION_LIMITS))
+            builder.ExportInput(integrator.GetInputPort("vel"), "vel")
+            plant = builder.AddSystem(_make_servoed_plant(
+                time_step, integrator.checked_positions(
+                    np.zeros(NUM_JOINTS) if initial_positions is None
+                    else initial_positions)))
+            builder.Connect(integrator.GetOutputPort("state"),
+                            plant.get_desired_state_input_port(
+                                plant.GetModelInstanceByName("pa10")))
+            split = builder.AddNamedSystem(
+                "measured", Demultiplexer([NUM_JOINTS, NUM_JOINTS]))
+            builder.Connect(plant.get_state_output_port(),
+                            split.get_input_port())
+            position = split.get_output_port(0)
+            self._plant = plant
+        self._integrator = integrator
+        builder.ExportOutput(position, "th")
+        builder.ExportOutput(position, "th2")
+        builder.BuildInto(self)
+        self.set_name("vel_7dof")
+
+    def mode(self) -> str:
+        return self._mode
+
+    def plant(self):
+        """The servoed MultibodyPlant (dynamic mode), else None."""
+        return self._plant
+
+    def set_positions(self, context, q):
+        """Puts the arm at rest at angles ``q`` in this system's ``context``
+        (both the command and, in dynamic mode, the plant)."""
+        self._integrator.set_positions(
+            self.GetMutableSubsystemContext(self._integrator, context), q)
+        if self._plant is not None:
+            plant_context = self.GetMutableSubsystemContext(self._plant,
+                                                            context)
+            self._plant.SetPositions(plant_context, np.asarray(q, float))
+            self._plant.SetVelocities(plant_context, np.zeros(NUM_JOINTS))
+
+
+def _make_servoed_plant(time_step, q0) -> MultibodyPlant:
+    # Critically damped PD gains at SERVO_BANDWIDTH per joint, from the
+    # mass matrix's diagonal at the start posture (it includes the reflected
+    # rotor inertia). Gains go in before Finalize, so a finalized copy of the
+    # model gives the inertia.
+    reference = MakePa10Plant()
+    reference_context = reference.CreateDefaultContext()
+    reference.SetPositions(reference_context, q0)
+    inertia = np.diag(reference.CalcMassMatrix(reference_context))
+    plant = MultibodyPlant(time_step=time_step)
+    plant.set_name("plant")
+    AddPa10(plant)
+    for name, m in zip(JOINT_NAMES, inertia):
+        actuator = plant.GetJointActuatorByName(f"{name}_motor")
+        actuator.set_controller_gains(PdControllerGains(
+            p=m * SERVO_BANDWIDTH ** 2, d=2 * m * SERVO_BANDWIDTH))
+    plant.Finalize()
+    plant.SetDefaultPositions(q0)
+    return plant

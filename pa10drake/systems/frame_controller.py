@@ -1,0 +1,120 @@
+"""frm_ctrl: trajectory control, target and current hand frame → hand
+velocity."""
+
+import numpy as np
+
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from pa10drake.rotation import is_rotation, rotation_log
+
+DEFAULT_K_PV = 1.0     # s, the time constant of the error's decay
+DEFAULT_V_M = 200.0    # mm/s, the hand speed limit
+DEFAULT_K_PR = 200.0   # mm, converts an angle into a length
+DEFAULT_TOLERANCE = 1.0  # mm, combined error below which state is 1
+
+
+def _check_positive(name, value):
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"frm_ctrl.set_param: {name} must be a number, "
+                         f"got {value!r}") from None
+    if not np.isfinite(value) or value <= 0:
+        raise ValueError(
+            f"frm_ctrl.set_param: {name} must be finite and > 0, got {value}")
+    return value
+
+
+class FrameController(LeafSystem):
+    """Hand velocity that drives the current hand frame to the target frame.
+
+    .. pydrake_system::
+
+        name: frm_ctrl
+        input_ports:
+        - ref_frm
+        - cur_frm
+        output_ports:
+        - vel
+        - state
+
+    With e = [p_ref − p_cur (mm); k_pr · log(R_ref R_curᵀ)] (mm), v = e / k_pv,
+    scaled down to |v| = v_m when faster, ``vel`` = [v_p (mm/s); v_r / k_pr
+    (rad/s)], expressed in the frame both inputs are given in. Unsaturated,
+    the error decays as exp(−t / k_pv). ``state`` is 1 when |e| ≤ tolerance,
+    else 0.
+
+    A frame on either input that is not finite or whose rotation is not
+    orthonormal gives zero ``vel`` and ``state`` 0: nothing moves on garbage.
+
+    The parameters (k_pv, v_m, k_pr) live in the Context: ``set_param`` and
+    ``get_param``; the defaults are the specification's 1.0 s, 200 mm/s and
+    200 mm.
+    """
+
+    def __init__(self, *, k_pv=DEFAULT_K_PV, v_m=DEFAULT_V_M,
+                 k_pr=DEFAULT_K_PR, tolerance=DEFAULT_TOLERANCE):
+        super().__init__()
+        self.set_name("frm_ctrl")
+        defaults = [_check_positive(n, v) for n, v in
+                    (("k_pv", k_pv), ("v_m", v_m), ("k_pr", k_pr))]
+        self._tolerance = _check_positive("tolerance", tolerance)
+        self._param_index = self.DeclareNumericParameter(BasicVector(defaults))
+        self._ref_frm = self.DeclareVectorInputPort("ref_frm", 12)
+        self._cur_frm = self.DeclareVectorInputPort("cur_frm", 12)
+        self._vel = self.DeclareVectorOutputPort("vel", 6, self._calc_vel)
+        self._state = self.DeclareVectorOutputPort("state", 1,
+                                                   self._calc_state)
+
+    def tolerance(self) -> float:
+        """The combined error (mm) below which ``state`` reports arrival."""
+        return self._tolerance
+
+    def set_param(self, context, k_pv, v_m, k_pr):
+        """Sets the time constant k_pv (s), the speed limit v_m (mm/s) and the
+        angle-to-length ratio k_pr (mm) in ``context``. Each must be finite
+        and positive; otherwise ValueError, and the old values stay."""
+        values = [_check_positive(n, v) for n, v in
+                  (("k_pv", k_pv), ("v_m", v_m), ("k_pr", k_pr))]
+        context.get_mutable_numeric_parameter(
+            self._param_index).SetFromVector(values)
+
+    def get_param(self, context):
+        """(k_pv, v_m, k_pr) in ``context``."""
+        k_pv, v_m, k_pr = context.get_numeric_parameter(
+            self._param_index).get_value()
+        return float(k_pv), float(v_m), float(k_pr)
+
+    def error(self, context) -> np.ndarray | None:
+        """The combined error e (6, mm) or None when an input is garbage."""
+        ref = self._ref_frm.Eval(context)
+        cur = self._cur_frm.Eval(context)
+        R_ref = ref[:9].reshape(3, 3)
+        R_cur = cur[:9].reshape(3, 3)
+        if not (np.all(np.isfinite(ref[9:])) and np.all(np.isfinite(cur[9:]))
+                and is_rotation(R_ref) and is_rotation(R_cur)):
+            return None
+        k_pr = context.get_numeric_parameter(self._param_index)[2]
+        e = np.empty(6)
+        e[:3] = ref[9:] - cur[9:]
+        e[3:] = k_pr * rotation_log(R_ref @ R_cur.T)
+        return e
+
+    def _calc_vel(self, context, output):
+        e = self.error(context)
+        if e is None:
+            output.SetFromVector(np.zeros(6))
+            return
+        k_pv, v_m, k_pr = context.get_numeric_parameter(
+            self._param_index).get_value()
+        v = e / k_pv
+        speed = np.sqrt(v @ v)
+        if speed > v_m:
+            v *= v_m / speed
+        v[3:] /= k_pr
+        output.SetFromVector(v)
+
+    def _calc_state(self, context, output):
+        e = self.error(context)
+        arrived = e is not None and np.sqrt(e @ e) <= self._tolerance
+        output.SetAtIndex(0, 1.0 if arrived else 0.0)

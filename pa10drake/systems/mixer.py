@@ -1,0 +1,104 @@
+"""mixer: weighted stacking of task Jacobian sequences."""
+
+import numpy as np
+
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from pa10drake.pa10 import NUM_JOINTS
+
+_COLUMNS = NUM_JOINTS + 1
+# Task name → (rows, default weight), in the order they are stacked.
+TASKS = {"cartesian": (6, 1.0), "joint": (NUM_JOINTS, 0.0)}
+
+
+class Mixer(LeafSystem):
+    """Stacks the Cartesian and joint sequences, each row weighted.
+
+    .. pydrake_system::
+
+        name: mixer
+        input_ports:
+        - cartesian
+        - joint
+        output_ports:
+        - out
+
+    ``out`` (13 × 8 = 104) holds the 6 ``cartesian`` rows, then the 7
+    ``joint`` rows, each row (its b and its A alike) multiplied by its weight.
+    Weights are numeric parameters of the Context: "cartesian" (6, default 1)
+    and "joint" (7, default 0), set with ``set_weight`` (a list, or one
+    number for every row). An unconnected input contributes zero rows.
+    """
+
+    def __init__(self, *, cartesian_weight=1.0, joint_weight=0.0):
+        super().__init__()
+        self.set_name("mixer")
+        self._inputs = {}
+        self._weight_index = {}
+        for name, weight in (("cartesian", cartesian_weight),
+                             ("joint", joint_weight)):
+            rows = TASKS[name][0]
+            self._weight_index[name] = self.DeclareNumericParameter(
+                BasicVector(self._checked_weight(name, weight)))
+            self._inputs[name] = self.DeclareVectorInputPort(
+                name, rows * _COLUMNS)
+        self._rows = sum(rows for rows, _ in TASKS.values())
+        self._out = self.DeclareVectorOutputPort(
+            "out", self._rows * _COLUMNS, self._calc_out)
+
+    @staticmethod
+    def _checked_weight(name, weight) -> np.ndarray:
+        rows = TASKS[name][0]
+        try:
+            values = np.asarray(weight, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise ValueError(f"mixer.set_weight: weight for {name!r} must be "
+                             f"numbers, got {weight!r}") from None
+        if values.size == 1:
+            values = np.full(rows, values[0])
+        if values.size != rows:
+            raise ValueError(
+                f"mixer.set_weight: {name!r} takes 1 or {rows} weights, got "
+                f"{values.size}")
+        if not np.all(np.isfinite(values)) or np.any(values < 0):
+            raise ValueError(
+                f"mixer.set_weight: weights for {name!r} must be finite and "
+                f">= 0, got {values.tolist()}")
+        return values
+
+    def get_keys(self):
+        """The task names: ["cartesian", "joint"]."""
+        return list(TASKS)
+
+    def set_weight(self, context, name, weight):
+        """Sets the weights of task ``name`` in ``context``. Raises
+        ValueError (old weights kept) for an unknown name, a wrong count, or
+        negative or non-finite weights."""
+        if name not in TASKS:
+            raise ValueError(f"mixer.set_weight: unknown task {name!r}; the "
+                             f"tasks are {self.get_keys()}")
+        values = self._checked_weight(name, weight)
+        context.get_mutable_numeric_parameter(
+            self._weight_index[name]).SetFromVector(values)
+
+    def get_weight(self, context, name):
+        """The weights of task ``name`` as a list; [] for an unknown name."""
+        if name not in TASKS:
+            return []
+        return context.get_numeric_parameter(
+            self._weight_index[name]).CopyToVector().tolist()
+
+    def _calc_out(self, context, output):
+        out = output.get_mutable_value().reshape(self._rows, _COLUMNS)
+        first = 0
+        for name, (rows, _) in TASKS.items():
+            block = out[first:first + rows]
+            port = self._inputs[name]
+            if port.HasValue(context):
+                weights = context.get_numeric_parameter(
+                    self._weight_index[name]).get_value()
+                np.multiply(port.Eval(context).reshape(rows, _COLUMNS),
+                            weights[:, None], out=block)
+            else:
+                block[:] = 0.0
+            first += rows
