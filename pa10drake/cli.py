@@ -2,6 +2,7 @@
 
 import argparse
 import sys
+import time
 
 import numpy as np
 
@@ -26,11 +27,104 @@ def _info(args) -> int:
     return 0
 
 
+def _load_scenario(args):
+    from pa10drake.scenario import LoadScenario
+    scenario = LoadScenario(args.scenario)
+    if args.duration is not None:
+        if not args.duration > 0:
+            raise ValueError(f"--duration must be > 0, got {args.duration}")
+        scenario.duration = args.duration
+    return scenario
+
+
+def _collect_log(diagram, context):
+    from pa10drake.station import LOGGED_SIGNALS
+    arrays = {}
+    for name in LOGGED_SIGNALS:
+        log = diagram.GetSubsystemByName(f"log_{name}").FindLog(context)
+        arrays["t"] = log.sample_times()
+        arrays[name] = log.data().T
+    arrays["state"] = arrays["state"][:, 0]
+    return arrays
+
+
+def _sim(args) -> int:
+    from pydrake.systems.analysis import Simulator
+    from pa10drake.plotting import PlotLog
+    from pa10drake.station import MakeRmrcDiagram
+
+    scenario = _load_scenario(args)
+    want_log = args.log is not None or args.plot is not None
+    diagram = MakeRmrcDiagram(scenario, log=want_log)
+    simulator = Simulator(diagram)
+    simulator.Initialize()
+    context = simulator.get_context()
+    move = diagram.GetSubsystemByName("move")
+    move_context = move.GetMyContextFromRoot(context)
+    waypoint_count = len(scenario.waypoints)
+
+    start = time.monotonic()
+    last_report = start
+    chunk = 0.1
+    t = 0.0
+    interactive = sys.stderr.isatty()
+    while t < scenario.duration - 1e-9:
+        t = min(t + chunk, scenario.duration)
+        simulator.AdvanceTo(t)
+        now = time.monotonic()
+        # Only runs slower than real time need telling how far they are.
+        if now - last_report >= 1.0 and now - start > t:
+            last_report = now
+            line = (f"t = {t:6.1f} / {scenario.duration:.1f} s   waypoint "
+                    f"{move.waypoint_index(move_context) + 1}/"
+                    f"{waypoint_count}   {t / (now - start):.2f}× real time")
+            print(("\r" if interactive else "") + line,
+                  end="" if interactive else "\n", file=sys.stderr,
+                  flush=True)
+    wall = time.monotonic() - start
+    if interactive and last_report > start:
+        print(file=sys.stderr)
+    print(f"simulated {scenario.duration:.1f} s in {wall:.1f} s "
+          f"({scenario.duration / wall:.2f}× real time)")
+
+    if want_log:
+        arrays = _collect_log(diagram, context)
+        arrivals = int(np.sum(np.diff(arrays["state"]) > 0.5))
+        print(f"arrivals: {arrivals}; final waypoint "
+              f"{move.waypoint_index(move_context) + 1}/{waypoint_count}")
+        if args.log is not None:
+            np.savez(args.log, **arrays)
+            print(f"log: {args.log}")
+        if args.plot is not None:
+            PlotLog(arrays, args.plot, v_m=scenario.frm_ctrl.v_m,
+                    title=f"pa10drake sim {args.scenario or '(default)'}")
+            print(f"plot: {args.plot}")
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pa10drake",
-        description="Resolved motion rate control for the PA10-7C in Drake.")
+        description="Resolved motion rate control for the PA10-7C in Drake. "
+                    "Without a command, runs `sim` on the default scenario.")
     commands = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    sim = commands.add_parser(
+        "sim", help="run the simulation diagram (figure 2-1)",
+        description="Run the RMRC simulation diagram on a scenario.")
+    sim.add_argument("scenario", nargs="?", default=None,
+                     help="scenario YAML (default: the embedded default tour,"
+                          " as diagrams/simulation.yaml)")
+    sim.add_argument("--duration", type=float, default=None,
+                     help="simulated seconds (default: the scenario's)")
+    sim.add_argument("--no-meshcat", action="store_true",
+                     help="run without the Meshcat display")
+    sim.add_argument("--log", metavar="F.npz", default=None,
+                     help="write t, th, vel, frame, target, state arrays")
+    sim.add_argument("--plot", metavar="F.png", default=None,
+                     help="plot joint angles, speeds, hand error and speed")
+    sim.set_defaults(run=_sim)
+
     info = commands.add_parser(
         "info", help="print the PA10 model summary: joints, limits, flange "
                      "pose at zero")
@@ -40,10 +134,15 @@ def _parser() -> argparse.ArgumentParser:
 
 def main(argv=None) -> int:
     parser = _parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     args = parser.parse_args(argv)
     if args.command is None:
-        args = parser.parse_args(["info"] + list(argv or sys.argv[1:]))
-    return args.run(args)
+        args = parser.parse_args(["sim"] + argv)
+    try:
+        return args.run(args)
+    except ValueError as e:
+        print(f"pa10drake: {e}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -3,6 +3,8 @@
 import subprocess
 import sys
 
+import numpy as np
+
 
 def run(*args):
     return subprocess.run([sys.executable, "-m", "pa10drake.cli", *args],
@@ -12,7 +14,7 @@ def run(*args):
 def test_help_lists_commands():
     result = run("--help")
     assert result.returncode == 0
-    assert "info" in result.stdout
+    assert "info" in result.stdout and "sim" in result.stdout
 
 
 def test_info_prints_joints_and_flange():
@@ -21,3 +23,32 @@ def test_info_prints_joints_and_flange():
     for name in ("S1", "S2", "S3", "E1", "E2", "W1", "W2"):
         assert name in result.stdout
     assert "0.0 0.0 1327.0" in result.stdout
+
+
+def test_sim_writes_the_log_of_the_design(tmp_path):
+    log = tmp_path / "run.npz"
+    plot = tmp_path / "run.png"
+    result = subprocess.run(
+        [sys.executable, "-m", "pa10drake.cli", "sim", "--no-meshcat",
+         "--duration", "12", "--log", str(log), "--plot", str(plot)],
+        capture_output=True, text=True, timeout=600, stdin=subprocess.DEVNULL)
+    assert result.returncode == 0, result.stderr
+    data = np.load(log)
+    n = data["t"].size
+    assert n > 11000
+    assert data["th"].shape == (n, 7)
+    assert data["vel"].shape == (n, 7)
+    assert data["frame"].shape == (n, 12)
+    assert data["target"].shape == (n, 12)
+    assert data["state"].shape == (n,)
+    assert np.sum(np.diff(data["state"]) > 0.5) >= 1
+    assert plot.stat().st_size > 10000
+    assert "arrivals:" in result.stdout
+
+
+def test_sim_refuses_a_bad_scenario(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("frm_ctrl: {k_pv: 0}\n")
+    result = run("sim", str(bad), "--no-meshcat")
+    assert result.returncode == 2
+    assert "frm_ctrl.k_pv" in result.stderr

@@ -1,0 +1,65 @@
+"""Plots of a run log (the arrays ``pa10drake sim --log`` writes)."""
+
+import numpy as np
+
+from pa10drake.pa10 import JOINT_NAMES, POSITION_LIMITS, VELOCITY_LIMITS
+
+
+def PlotLog(log, filename, *, v_m=None, title="pa10drake run"):
+    """Draws joint angles, joint speeds against their limits, hand position
+    error and hand speed over time into ``filename`` (PNG or SVG).
+
+    ``log`` is a mapping with t, th, vel, frame, target, state."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = np.asarray(log["t"])
+    th = np.asarray(log["th"])
+    vel = np.asarray(log["vel"])
+    frame = np.asarray(log["frame"])
+    target = np.asarray(log["target"])
+    state = np.asarray(log["state"])
+    position_error = np.linalg.norm(target[:, 9:] - frame[:, 9:], axis=1)
+    hand_speed = np.zeros_like(t)
+    if t.size > 1:
+        hand_speed[1:] = np.linalg.norm(np.diff(frame[:, 9:], axis=0),
+                                        axis=1) / np.diff(t)
+
+    fig, axes = plt.subplots(4, 1, figsize=(9, 11), sharex=True)
+    ax = axes[0]
+    for i, name in enumerate(JOINT_NAMES):
+        ax.plot(t, np.rad2deg(th[:, i]) / np.rad2deg(POSITION_LIMITS[i]),
+                label=name)
+    ax.axhline(1, color="k", ls="--", lw=0.8)
+    ax.axhline(-1, color="k", ls="--", lw=0.8)
+    ax.set_ylabel("angle / software limit")
+    ax.set_title(title)
+    ax.legend(ncol=7, fontsize=8, loc="lower left")
+
+    ax = axes[1]
+    for i, name in enumerate(JOINT_NAMES):
+        ax.plot(t, vel[:, i] / VELOCITY_LIMITS[i], label=name)
+    ax.axhline(1, color="k", ls="--", lw=0.8)
+    ax.axhline(-1, color="k", ls="--", lw=0.8)
+    ax.set_ylabel("commanded speed / limit")
+
+    ax = axes[2]
+    ax.semilogy(t, np.maximum(position_error, 1e-3), label="|p_target − p|")
+    ax.set_ylabel("hand position error (mm)")
+    arrivals = t[1:][np.diff(state) > 0.5]
+    for ta in arrivals:
+        for a in axes:
+            a.axvline(ta, color="g", lw=0.6, alpha=0.6)
+    ax.legend(loc="upper right")
+
+    ax = axes[3]
+    ax.plot(t, hand_speed, label="hand speed")
+    if v_m is not None:
+        ax.axhline(v_m, color="r", ls="--", lw=0.8, label="v_m")
+    ax.set_ylabel("hand speed (mm/s)")
+    ax.set_xlabel("time (s); green lines: arrivals")
+    ax.legend(loc="upper right")
+    fig.tight_layout()
+    fig.savefig(filename, dpi=90)
+    plt.close(fig)
