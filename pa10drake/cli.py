@@ -48,32 +48,47 @@ def _collect_log(diagram, context):
     return arrays
 
 
-def _sim(args) -> int:
-    from pydrake.systems.analysis import Simulator
-    from pa10drake.plotting import PlotLog
-    from pa10drake.station import MakeRmrcDiagram
+def _start_meshcat(scenario, args):
+    if args.no_meshcat or not scenario.meshcat:
+        if args.record:
+            raise ValueError("--record needs Meshcat (drop --no-meshcat)")
+        return None
+    from pydrake.geometry import StartMeshcat
+    meshcat = StartMeshcat()
+    # Look at the arm from the front-left, a little above its base.
+    p_WB = np.asarray(scenario.base_in_world.xyz_mm) / 1000.0
+    meshcat.SetCameraPose(camera_in_world=p_WB + [1.6, -1.6, 1.1],
+                          target_in_world=p_WB + [0.2, 0.2, 0.5])
+    print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    return meshcat
 
-    scenario = _load_scenario(args)
-    want_log = args.log is not None or args.plot is not None
-    diagram = MakeRmrcDiagram(scenario, log=want_log)
-    simulator = Simulator(diagram)
-    simulator.Initialize()
-    context = simulator.get_context()
-    move = diagram.GetSubsystemByName("move")
-    move_context = move.GetMyContextFromRoot(context)
+
+def _wait_for_ctrl_c(meshcat):
+    # Keep the page alive for a person at a terminal; scripts and CI (no
+    # terminal on stdin) get their exit.
+    if meshcat is None or not sys.stdin.isatty():
+        return
+    print(f"serving {meshcat.web_url()}; Ctrl-C to quit", flush=True)
+    try:
+        while True:
+            time.sleep(0.5)
+    except KeyboardInterrupt:
+        print()
+
+
+def _run(simulator, scenario, move, move_context):
+    """Advances to the scenario's duration, with a progress line when the
+    run is slower than real time; returns the wall time."""
     waypoint_count = len(scenario.waypoints)
-
     start = time.monotonic()
     last_report = start
-    chunk = 0.1
     t = 0.0
     interactive = sys.stderr.isatty()
     while t < scenario.duration - 1e-9:
-        t = min(t + chunk, scenario.duration)
+        t = min(t + 0.1, scenario.duration)
         simulator.AdvanceTo(t)
         now = time.monotonic()
-        # Only runs slower than real time need telling how far they are.
-        if now - last_report >= 1.0 and now - start > t:
+        if now - last_report >= 1.0 and now - start > t * 1.05:
             last_report = now
             line = (f"t = {t:6.1f} / {scenario.duration:.1f} s   waypoint "
                     f"{move.waypoint_index(move_context) + 1}/"
@@ -81,17 +96,51 @@ def _sim(args) -> int:
             print(("\r" if interactive else "") + line,
                   end="" if interactive else "\n", file=sys.stderr,
                   flush=True)
-    wall = time.monotonic() - start
     if interactive and last_report > start:
         print(file=sys.stderr)
+    return time.monotonic() - start
+
+
+def _sim(args) -> int:
+    from pydrake.systems.analysis import Simulator
+    from pa10drake.plotting import PlotLog
+    from pa10drake.station import MakeRmrcDiagram
+
+    scenario = _load_scenario(args)
+    if args.rate is not None and not args.rate >= 0:
+        raise ValueError(f"--rate must be >= 0, got {args.rate}")
+    meshcat = _start_meshcat(scenario, args)
+    want_log = args.log is not None or args.plot is not None
+    diagram = MakeRmrcDiagram(scenario, meshcat, log=want_log)
+    simulator = Simulator(diagram)
+    # With Meshcat, real time unless told otherwise; headless, flat out.
+    rate = args.rate if args.rate is not None else (
+        1.0 if meshcat is not None else 0.0)
+    simulator.set_target_realtime_rate(rate)
+    if args.record:
+        meshcat.StartRecording(frames_per_second=32.0,
+                               set_visualizations_while_recording=True)
+    simulator.Initialize()
+    context = simulator.get_context()
+    move = diagram.GetSubsystemByName("move")
+    move_context = move.GetMyContextFromRoot(context)
+
+    wall = _run(simulator, scenario, move, move_context)
     print(f"simulated {scenario.duration:.1f} s in {wall:.1f} s "
           f"({scenario.duration / wall:.2f}× real time)")
+    if args.record:
+        meshcat.StopRecording()
+        meshcat.PublishRecording()
+        with open(args.record, "w") as f:
+            f.write(meshcat.StaticHtml())
+        print(f"replay: {args.record}")
 
     if want_log:
         arrays = _collect_log(diagram, context)
         arrivals = int(np.sum(np.diff(arrays["state"]) > 0.5))
         print(f"arrivals: {arrivals}; final waypoint "
-              f"{move.waypoint_index(move_context) + 1}/{waypoint_count}")
+              f"{move.waypoint_index(move_context) + 1}/"
+              f"{len(scenario.waypoints)}")
         if args.log is not None:
             np.savez(args.log, **arrays)
             print(f"log: {args.log}")
@@ -99,6 +148,15 @@ def _sim(args) -> int:
             PlotLog(arrays, args.plot, v_m=scenario.frm_ctrl.v_m,
                     title=f"pa10drake sim {args.scenario or '(default)'}")
             print(f"plot: {args.plot}")
+    _wait_for_ctrl_c(meshcat)
+    return 0
+
+
+def _diagram(args) -> int:
+    from pa10drake.diagram_picture import RenderDiagram
+    scenario = _load_scenario(args)
+    out = RenderDiagram(scenario, args.out, max_depth=args.depth)
+    print(f"diagram: {out}")
     return 0
 
 
@@ -123,7 +181,27 @@ def _parser() -> argparse.ArgumentParser:
                      help="write t, th, vel, frame, target, state arrays")
     sim.add_argument("--plot", metavar="F.png", default=None,
                      help="plot joint angles, speeds, hand error and speed")
+    sim.add_argument("--record", metavar="F.html", default=None,
+                     help="save the run as one self-contained Meshcat replay")
+    sim.add_argument("--rate", type=float, default=None,
+                     help="target real-time rate (default 1 with Meshcat, "
+                          "as fast as possible without; 0 = as fast as "
+                          "possible)")
     sim.set_defaults(run=_sim)
+
+    diagram = commands.add_parser(
+        "diagram", help="draw the diagram's wiring (SVG, PNG or DOT)",
+        description="Draw the wiring of the scenario's diagram, subsystems "
+                    "named by their seed names (the specification's "
+                    "figure 2-1).")
+    diagram.add_argument("scenario", nargs="?", default=None,
+                         help="scenario YAML (default: the default tour)")
+    diagram.add_argument("--out", required=True, metavar="F.svg",
+                         help="output file: .svg or .png (needs graphviz's "
+                              "dot) or .dot")
+    diagram.add_argument("--depth", type=int, default=1,
+                         help="levels of nested diagrams to open (default 1)")
+    diagram.set_defaults(run=_diagram, duration=None)
 
     info = commands.add_parser(
         "info", help="print the PA10 model summary: joints, limits, flange "

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex
@@ -50,9 +51,11 @@ def ModelFile() -> Path:
     return ModelDirectory() / "pa10.urdf"
 
 
-def AddPa10(plant: MultibodyPlant, *, name: str = "pa10") -> ModelInstanceIndex:
+def AddPa10(plant: MultibodyPlant, *, name: str = "pa10",
+            X_WB: RigidTransform | None = None) -> ModelInstanceIndex:
     """Adds a PA10 to an unfinalized ``plant`` with its base welded to the
-    world frame, and returns its model instance."""
+    world frame (at ``X_WB``, identity by default), and returns its model
+    instance."""
     parser = Parser(plant)
     parser.SetAutoRenaming(True)
     parser.package_map().AddPackageXml(str(ModelDirectory() / "package.xml"))
@@ -60,7 +63,8 @@ def AddPa10(plant: MultibodyPlant, *, name: str = "pa10") -> ModelInstanceIndex:
     if name != "pa10":
         plant.RenameModelInstance(instance, name)
     plant.WeldFrames(plant.world_frame(),
-                     plant.GetFrameByName(BASE_FRAME_NAME, instance))
+                     plant.GetFrameByName(BASE_FRAME_NAME, instance),
+                     X_WB if X_WB is not None else RigidTransform())
     return instance
 
 

@@ -18,6 +18,7 @@ from pa10drake.frames import frame_from_transform
 from pa10drake.pa10 import NUM_JOINTS, POSITION_LIMITS
 
 ARM_KINDS = ("kinematic", "dynamic", "hardware")
+JOINT_INPUTS = ("constant", "sliders")
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
 
 
@@ -85,7 +86,9 @@ class Scenario:
     frm_ctrl: FrameControllerParams = field(
         default_factory=FrameControllerParams)
     mixer: MixerWeights = field(default_factory=MixerWeights)
-    # Joint velocities (rad/s) fed to j_jacob, i.e. the mixer's joint task.
+    # What feeds j_jacob (the mixer's joint task): "constant" joint
+    # velocities (rad/s, below) or Meshcat "sliders" (joint teleoperation).
+    joint_input: str = "constant"
     joint_velocity: list[float] = field(
         default_factory=lambda: [0.0] * NUM_JOINTS)
     waypoints: list[Pose] = field(default_factory=_default_waypoints)
@@ -141,6 +144,9 @@ def ValidateScenario(scenario: Scenario) -> Scenario:
     _check(qdot.shape == (NUM_JOINTS,) and np.all(np.isfinite(qdot)),
            f"joint_velocity must be {NUM_JOINTS} finite numbers, got "
            f"{scenario.joint_velocity}")
+    _check(scenario.joint_input in JOINT_INPUTS,
+           f"joint_input must be one of {JOINT_INPUTS}, got "
+           f"{scenario.joint_input!r}")
     for i, pose in enumerate(scenario.waypoints):
         _check_pose(pose, f"waypoints[{i}]")
     _check(np.isfinite(scenario.dwell_time) and scenario.dwell_time >= 0,

@@ -10,7 +10,8 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from pa10drake.scenario import LoadScenario, Scenario, ValidateScenario
 from pa10drake.systems import (
     ArmSimulator, CoordinateTransform, ForwardKinematics, FrameController,
-    JacobianInverse, JacobianTransform, JointJacobian, Mixer, MoveCommand)
+    JacobianInverse, JacobianTransform, JointJacobian, Mixer, MoveCommand,
+    Pa10Display, VelocitySliders)
 
 # Loggers MakeRmrcDiagram(log=True) adds: name → (system, output port).
 LOGGED_SIGNALS = {
@@ -34,7 +35,7 @@ class RmrcSystems:
     jinv: JacobianInverse
     j_jacob: JointJacobian
     arm: object
-    joint_velocity: ConstantVectorSource
+    joint_input: object  # the constant joint_velocity source, or slider
 
 
 def MakeArm(scenario: Scenario):
@@ -48,13 +49,24 @@ def MakeArm(scenario: Scenario):
 
 
 def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
-            arm=None) -> RmrcSystems:
+            arm=None, meshcat=None) -> RmrcSystems:
     """Adds the RMRC figure to ``builder`` and wires it:
     move → frm_ctrl ← coord_trans ← pa10fk.frame; frm_ctrl.vel, pa10fk.jacob
     → tr_jacob → mixer.cartesian; j_jacob → mixer.joint; mixer → jinv → arm;
     arm.th2 → pa10fk. The base-in-world frame goes to coord_trans and
-    tr_jacob, the tool to pa10fk, targets are in the world frame."""
+    tr_jacob, the tool to pa10fk, targets are in the world frame. With
+    ``joint_input: sliders`` j_jacob is fed by Meshcat sliders (``slider``),
+    which needs ``meshcat``."""
     ValidateScenario(scenario)
+    if scenario.joint_input == "sliders":
+        if meshcat is None:
+            raise ValueError("scenario: joint_input 'sliders' needs Meshcat "
+                             "(run without --no-meshcat)")
+        joint_source = VelocitySliders(meshcat)
+    else:
+        joint_source = ConstantVectorSource(
+            np.asarray(scenario.joint_velocity, float))
+        joint_source.set_name("joint_velocity")
     X_WB = scenario.base_in_world.frame()
     params = scenario.frm_ctrl
     add = builder.AddSystem
@@ -74,9 +86,7 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
         jinv=add(JacobianInverse()),
         j_jacob=add(JointJacobian()),
         arm=add(arm if arm is not None else MakeArm(scenario)),
-        joint_velocity=builder.AddNamedSystem(
-            "joint_velocity",
-            ConstantVectorSource(np.asarray(scenario.joint_velocity, float))),
+        joint_input=add(joint_source),
     )
     connect = builder.Connect
     s = systems
@@ -89,7 +99,7 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
     connect(s.pa10fk.GetOutputPort("jacob"), s.tr_jacob.GetInputPort("jacob"))
     connect(s.tr_jacob.GetOutputPort("y_jacob"),
             s.mixer.GetInputPort("cartesian"))
-    connect(s.joint_velocity.get_output_port(), s.j_jacob.GetInputPort("vel"))
+    connect(s.joint_input.get_output_port(), s.j_jacob.GetInputPort("vel"))
     connect(s.j_jacob.GetOutputPort("y_jacob"), s.mixer.GetInputPort("joint"))
     connect(s.mixer.GetOutputPort("out"), s.jinv.GetInputPort("y_jacob"))
     connect(s.jinv.GetOutputPort("vel"), s.arm.GetInputPort("vel"))
@@ -101,13 +111,23 @@ def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
                     log: bool = False) -> Diagram:
     """The specification's figure as a Diagram named "rmrc".
 
-    ``scenario`` defaults to the embedded default tour. With ``log``, vector
+    ``scenario`` defaults to the embedded default tour. With ``meshcat``,
+    pa10disp draws the arm (``th``) and the target there. With ``log``, vector
     loggers named ``log_th``, ``log_vel``, ``log_frame``, ``log_target`` and
     ``log_state`` record every step (see LOGGED_SIGNALS).
     """
     scenario = scenario if scenario is not None else LoadScenario()
     builder = DiagramBuilder()
-    systems = AddRmrc(builder, scenario)
+    systems = AddRmrc(builder, scenario, meshcat=meshcat)
+    if meshcat is not None:
+        display = builder.AddSystem(Pa10Display(
+            meshcat, base_in_world=scenario.base_in_world.frame(),
+            tool=scenario.tool.frame()))
+        builder.Connect(systems.arm.GetOutputPort("th"),
+                        display.GetInputPort("th"))
+        if scenario.waypoints:
+            builder.Connect(systems.move.GetOutputPort("frame"),
+                            display.GetInputPort("target"))
     if log:
         for name, (system, port) in LOGGED_SIGNALS.items():
             logger = LogVectorOutput(

@@ -2,6 +2,8 @@
 
 from pa10drake.systems.arm_simulator import ArmSimulator
 from pa10drake.systems.coordinate_transform import CoordinateTransform
+from pa10drake.systems.display import Pa10Display
+from pa10drake.systems.display_markers import Pa10Markers
 from pa10drake.systems.forward_kinematics import ForwardKinematics
 from pa10drake.systems.frame_controller import FrameController
 from pa10drake.systems.jacobian_inverse import JacobianInverse
@@ -10,9 +12,11 @@ from pa10drake.systems.joint_integrator import JointIntegrator
 from pa10drake.systems.joint_jacobian import JointJacobian
 from pa10drake.systems.mixer import Mixer
 from pa10drake.systems.move_command import MoveCommand
+from pa10drake.systems.velocity_sliders import VelocitySliders
 
 __all__ = [
     "ArmSimulator", "CoordinateTransform", "ForwardKinematics",
     "FrameController", "JacobianInverse", "JacobianTransform",
-    "JointIntegrator", "JointJacobian", "Mixer", "MoveCommand",
+    "JointIntegrator", "JointJacobian", "Mixer", "MoveCommand", "Pa10Display",
+    "Pa10Markers", "VelocitySliders",
 ]

@@ -1,0 +1,113 @@
+"""The marks pa10disp draws besides the arm: target and tool triads and a
+fading trail of the tool point."""
+
+import numpy as np
+
+from pydrake.geometry import Cylinder, Rgba
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import LeafSystem
+
+from pa10drake.frames import (
+    IDENTITY_FRAME, MM_PER_M, compose_frames, transform_from_frame)
+
+_AXIS_COLOURS = (Rgba(0.9, 0.1, 0.1, 1), Rgba(0.1, 0.8, 0.1, 1),
+                 Rgba(0.1, 0.2, 0.9, 1))
+_AXIS_POSES = (
+    RigidTransform(RotationMatrix.MakeYRotation(np.pi / 2), [0.5, 0, 0]),
+    RigidTransform(RotationMatrix.MakeXRotation(np.pi / 2), [0, 0.5, 0]),
+    RigidTransform([0, 0, 0.5]),
+)
+
+
+def AddTriad(meshcat, path, *, length=0.1, radius=0.004, opacity=1.0):
+    """Draws x, y, z axes (red, green, blue) of ``length`` metres at
+    ``path``; move them with meshcat.SetTransform(path, X)."""
+    for axis, (colour, X) in zip("xyz", zip(_AXIS_COLOURS, _AXIS_POSES)):
+        rgba = Rgba(colour.r(), colour.g(), colour.b(), opacity)
+        meshcat.SetObject(f"{path}/{axis}", Cylinder(radius, length), rgba)
+        meshcat.SetTransform(f"{path}/{axis}", RigidTransform(
+            X.rotation(), X.translation() * length))
+
+
+class Pa10Markers(LeafSystem):
+    """Draws the target frame, the tool frame and the tool point's trail.
+
+    .. pydrake_system::
+
+        name: markers
+        input_ports:
+        - tool_frame
+        - target (optional)
+
+    ``tool_frame`` (12, base frame, mm; pa10fk's ``frame``) and ``target``
+    (12, world frame, mm; move's ``frame``) are drawn as triads; the tool
+    point leaves a trail of ``trail_segments`` segments of
+    ``segment_seconds`` each, older ones fainter. Drawing happens in a
+    periodic publish event, timed into Meshcat's recording when one is on.
+    The trail is per-run scratch held by this system (it is drawing, not
+    state any computation reads); a new run clears it.
+    """
+
+    def __init__(self, meshcat, *, base_in_world=IDENTITY_FRAME,
+                 prefix="pa10disp", publish_period=1 / 32,
+                 trail_segments=8, segment_seconds=2.0):
+        super().__init__()
+        self.set_name("markers")
+        self._meshcat = meshcat
+        self._prefix = prefix
+        self._X_WB_frame = np.asarray(base_in_world, dtype=float)
+        self._tool_frame = self.DeclareVectorInputPort("tool_frame", 12)
+        self._target = self.DeclareVectorInputPort("target", 12)
+        self._segments = int(trail_segments)
+        self._segment_seconds = float(segment_seconds)
+        self._trail = []
+        self._trail_start = 0.0
+        self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._draw)
+        self.DeclareInitializationPublishEvent(self._start)
+        AddTriad(meshcat, f"{prefix}/tool", length=0.08, radius=0.003)
+        AddTriad(meshcat, f"{prefix}/target", length=0.12, radius=0.005,
+                 opacity=0.6)
+
+    def _start(self, context):
+        for k in range(self._segments):
+            self._meshcat.Delete(f"{self._prefix}/trail/{k}")
+        self._trail = []
+        self._trail_start = context.get_time()
+        self._draw(context)
+
+    def _draw(self, context):
+        t = context.get_time()
+        X_WT_frame = compose_frames(self._X_WB_frame,
+                                    self._tool_frame.Eval(context))
+        X_WT = transform_from_frame(X_WT_frame)
+        self._meshcat.SetTransform(f"{self._prefix}/tool", X_WT, t)
+        if self._target.HasValue(context):
+            target = self._target.Eval(context)
+            self._meshcat.SetProperty(f"{self._prefix}/target", "visible",
+                                      True, t)
+            self._meshcat.SetTransform(f"{self._prefix}/target",
+                                       transform_from_frame(target), t)
+        else:
+            self._meshcat.SetProperty(f"{self._prefix}/target", "visible",
+                                      False, t)
+        self._extend_trail(t, X_WT_frame[9:] / MM_PER_M)
+
+    def _extend_trail(self, t, p_WT):
+        segment = int((t - self._trail_start) / self._segment_seconds)
+        if not self._trail or segment != self._trail[-1][0]:
+            previous = self._trail[-1][1][-1:] if self._trail else []
+            self._trail.append((segment, list(previous)))
+            self._trail = self._trail[-self._segments:]
+            for age, (k, points) in enumerate(reversed(self._trail[:-1]), 1):
+                self._set_segment(k, points, age)
+        self._trail[-1][1].append(p_WT)
+        # Slots are reused modulo the segment count: the oldest is redrawn.
+        self._set_segment(segment, self._trail[-1][1], 0)
+
+    def _set_segment(self, k, points, age):
+        if len(points) < 2:
+            return
+        alpha = 1.0 - age / self._segments
+        self._meshcat.SetLine(f"{self._prefix}/trail/{k % self._segments}",
+                              np.array(points).T, line_width=3.0,
+                              rgba=Rgba(1.0, 0.55, 0.0, max(alpha, 0.1)))

@@ -1,0 +1,184 @@
+"""pa10disp and slider in Meshcat; the live page and a replay rendered in
+headless Chromium."""
+
+import os
+import re
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
+
+from browser import arm_blue_pixels, chromium, screenshot
+from pa10drake.pa10 import JOINT_NAMES, VELOCITY_LIMITS
+from pa10drake.scenario import LoadScenario
+from pa10drake.station import MakeRmrcDiagram
+from pa10drake.systems import Pa10Display, VelocitySliders
+from pa10drake.systems.velocity_sliders import SPEC_DEFAULT_CHANNEL
+
+needs_chromium = pytest.mark.skipif(
+    chromium() is None and not os.environ.get("CI"),
+    reason="no Chromium here (apt-get install chromium); CI installs it")
+
+
+@pytest.fixture(scope="module")
+def meshcat():
+    return Meshcat()
+
+
+def click(meshcat, button):
+    # The message a browser sends when a button is pressed (msgpack map).
+    name = button.encode()
+    meshcat._InjectWebsocketMessage(
+        b"\x82\xa4type\xa6button\xa4name" + bytes([0xa0 | len(name)]) + name)
+
+
+def test_sliders_default_channels(meshcat):
+    sliders = VelocitySliders(meshcat)
+    assert sliders.get_name() == "slider"
+    assert sliders.labels() == list(JOINT_NAMES)
+    out = sliders.GetOutputPort("out")
+    assert out.size() == 7
+    context = sliders.CreateDefaultContext()
+    np.testing.assert_array_equal(out.Eval(context), np.zeros(7))
+    meshcat.DeleteAddedControls()
+
+
+def test_sliders_values_reach_out_and_stop_zeroes(meshcat):
+    sliders = VelocitySliders(meshcat)
+    simulator = Simulator(sliders)
+    context = simulator.get_mutable_context()
+    out = sliders.GetOutputPort("out")
+    meshcat.SetSliderValue("E1", 1.5)
+    meshcat.SetSliderValue("W2", -3.0)
+    meshcat.SetSliderValue("S1", 5.0)  # beyond the range: clamped to 1 rad/s
+    simulator.AdvanceTo(0.01)
+    np.testing.assert_allclose(out.Eval(context),
+                               [1.0, 0, 0, 1.5, 0, 0, -3.0])
+    click(meshcat, "stop")
+    deadline = time.monotonic() + 5
+    while meshcat.GetButtonClicks("stop") < 1 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    simulator.AdvanceTo(0.02)
+    np.testing.assert_array_equal(out.Eval(context), np.zeros(7))
+    simulator.AdvanceTo(0.2)
+    for name in JOINT_NAMES:
+        assert meshcat.GetSliderValue(name) == 0.0
+    meshcat.SetSliderValue("E2", 0.5)
+    simulator.AdvanceTo(0.25)
+    np.testing.assert_allclose(out.Eval(context), [0, 0, 0, 0, 0.5, 0, 0])
+    meshcat.DeleteAddedControls()
+
+
+def test_sliders_take_the_specification_channel(meshcat):
+    sliders = VelocitySliders(meshcat, channels=[SPEC_DEFAULT_CHANNEL])
+    assert sliders.labels() == ["data"]
+    assert sliders.GetOutputPort("out").size() == 1
+    meshcat.SetSliderValue("data", 7.3)
+    context = sliders.CreateDefaultContext()
+    np.testing.assert_allclose(sliders.GetOutputPort("out").Eval(context),
+                               [7.3])
+    meshcat.DeleteAddedControls()
+    for bad, words in [([("x", 1, -1, 0.1)], "min < max"),
+                       ([("x", -1, 1)], "label, min, max"),
+                       ([("x", -1, 1, 0.1), ("x", -2, 2, 0.1)], "new"),
+                       ([], "at least one")]:
+        with pytest.raises(ValueError, match=words):
+            VelocitySliders(meshcat, channels=bad)
+        meshcat.DeleteAddedControls()
+
+
+def test_joint_teleop_sliders_drive_the_arm(meshcat):
+    scenario = LoadScenario("diagrams/joint_teleop.yaml")
+    diagram = MakeRmrcDiagram(scenario, meshcat, log=True)
+    simulator = Simulator(diagram)
+    meshcat.SetSliderValue("E2", 1.0)
+    simulator.AdvanceTo(1.0)
+    th = diagram.GetSubsystemByName("log_th").FindLog(
+        simulator.get_context()).data()
+    q0 = scenario.initial_positions()
+    moved = th[:, -1] - q0
+    # E2 turned at the slider's 1 rad/s; no other joint moved.
+    assert moved[4] == pytest.approx(1.0, abs=0.01)
+    np.testing.assert_allclose(np.delete(moved, 4), 0.0, atol=1e-9)
+    meshcat.DeleteAddedControls()
+
+
+def test_display_draws_arm_target_tool_and_trail(meshcat):
+    scenario = LoadScenario()
+    diagram = MakeRmrcDiagram(scenario, meshcat)
+    display = diagram.GetSubsystemByName("pa10disp")
+    assert display.GetInputPort("th").size() == 7
+    Simulator(diagram).AdvanceTo(3.0)
+    for path in ("pa10disp/arm", "pa10disp/target/x", "pa10disp/tool/z",
+                 "pa10disp/trail/1"):
+        assert meshcat.HasPath(path), path
+
+
+def test_display_works_alone_with_any_meshcat():
+    other = Meshcat()
+    display = Pa10Display(other)
+    context = display.CreateDefaultContext()
+    display.GetInputPort("th").FixValue(context, np.full(7, 0.3))
+    Simulator(display, context).AdvanceTo(0.1)
+    assert other.HasPath("pa10disp/arm")
+    assert other.HasPath("pa10disp/tool")
+
+
+def run_cli(*args, **kwargs):
+    return subprocess.Popen([sys.executable, "-m", "pa10drake.cli", *args],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, **kwargs)
+
+
+def test_sim_record_writes_a_replay_and_exits(tmp_path):
+    replay = tmp_path / "replay.html"
+    process = run_cli("sim", "--duration", "3", "--record", str(replay))
+    stdout, stderr = process.communicate(timeout=300)
+    assert process.returncode == 0, stderr
+    assert "Meshcat: http://" in stdout
+    html = replay.read_text()
+    # Self-contained: the viewer's script is inline, nothing is fetched.
+    assert "<script" in html and "http://" not in html.split(
+        "<script", 1)[1][:200]
+    assert "animation" in html.lower() or "recording" in html.lower()
+    assert len(html) > 100_000
+
+
+@needs_chromium
+def test_replay_renders_the_arm_in_chromium(tmp_path):
+    replay = tmp_path / "replay.html"
+    process = run_cli("sim", "--duration", "3", "--rate", "0", "--record",
+                      str(replay))
+    _, stderr = process.communicate(timeout=300)
+    assert process.returncode == 0, stderr
+    shot = screenshot(replay.as_uri(), tmp_path / "replay.png", live=False)
+    blue = arm_blue_pixels(shot)
+    assert blue > 500, f"only {blue} arm-blue pixels in the replay"
+
+
+@needs_chromium
+def test_live_page_renders_the_arm_in_chromium(tmp_path):
+    process = run_cli("sim", "--duration", "30")
+    try:
+        line = process.stdout.readline()
+        url = re.search(r"Meshcat: (http://\S+)", line).group(1)
+        shot = screenshot(url, tmp_path / "live.png", live=True)
+    finally:
+        process.kill()
+        process.communicate()
+    blue = arm_blue_pixels(shot)
+    assert blue > 500, f"only {blue} arm-blue pixels on the live page"
+
+
+@needs_chromium
+def test_blank_page_has_no_arm_blue(tmp_path):
+    # The pixel test can fail: a page without the arm has none of its blue.
+    page = tmp_path / "blank.html"
+    page.write_text("<html><body style='background:#ccc'></body></html>")
+    shot = screenshot(page.as_uri(), tmp_path / "blank.png", live=False)
+    assert arm_blue_pixels(shot) == 0
