@@ -99,25 +99,25 @@ class ForwardKinematics(LeafSystem):
     def _calc_kinematics(self, context, abstract_value):
         value = abstract_value.get_mutable_value()
         q = self._th.Eval(context)
-        if not np.all(np.isfinite(q)):
+        if not np.isfinite(q).all():
             raise RuntimeError(
                 f"{self.get_name()}: input port 'th' has a non-finite joint "
                 f"angle {q.tolist()}")
         plant_context = value.plant_context
         self._plant.SetPositions(plant_context, q)
         tool = context.get_numeric_parameter(self._tool_index).get_value()
-        R_FT = tool[:9].reshape(3, 3)
-        p_FT = tool[9:] / MM_PER_M
+        p_FT = tool[9:] * (1.0 / MM_PER_M)
         X_BF = self._flange.CalcPoseInWorld(plant_context)
         R_BF = X_BF.rotation().matrix()
-        value.frame[:9] = (R_BF @ R_FT).reshape(-1)
-        value.frame[9:] = (X_BF.translation() + R_BF @ p_FT) * MM_PER_M
+        frame = value.frame
+        frame[:9] = (R_BF @ tool[:9].reshape(3, 3)).ravel()
+        frame[9:] = (X_BF.translation() + R_BF @ p_FT) * MM_PER_M
         J_BT = self._plant.CalcJacobianSpatialVelocity(
             plant_context, JacobianWrtVariable.kV, self._flange, p_FT,
             self._world, self._world)
-        jacob = value.jacob.reshape(6, NUM_JOINTS)
-        jacob[:3] = J_BT[3:] * MM_PER_M
-        jacob[3:] = J_BT[:3]
+        jacob = value.jacob
+        jacob[:21] = J_BT[3:].ravel() * MM_PER_M
+        jacob[21:] = J_BT[:3].ravel()
 
     def _calc_frame(self, context, output):
         output.SetFromVector(self._kinematics.Eval(context).frame)

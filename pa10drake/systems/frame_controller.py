@@ -1,11 +1,15 @@
 """frm_ctrl: trajectory control, target and current hand frame → hand
 velocity."""
 
+import math
+
 import numpy as np
 
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import (
+    BasicVector, LeafSystem, NumericParameterIndex, ValueProducer)
 
-from pa10drake.rotation import is_rotation, rotation_log
+from pa10drake.rotation import frame_is_valid, rotation_error_log
 
 DEFAULT_K_PV = 1.0     # s, the time constant of the error's decay
 DEFAULT_V_M = 200.0    # mm/s, the hand speed limit
@@ -62,9 +66,23 @@ class FrameController(LeafSystem):
         self._param_index = self.DeclareNumericParameter(BasicVector(defaults))
         self._ref_frm = self.DeclareVectorInputPort("ref_frm", 12)
         self._cur_frm = self.DeclareVectorInputPort("cur_frm", 12)
-        self._vel = self.DeclareVectorOutputPort("vel", 6, self._calc_vel)
-        self._state = self.DeclareVectorOutputPort("state", 1,
-                                                   self._calc_state)
+        # vel and state share one evaluation of the error per step.
+        self._control = self.DeclareCacheEntry(
+            description="hand velocity and arrival",
+            value_producer=ValueProducer(
+                allocate=lambda: AbstractValue.Make([[0.0] * 6, 0.0]),
+                calc=self._calc_control),
+            prerequisites_of_calc={
+                self.input_port_ticket(self._ref_frm.get_index()),
+                self.input_port_ticket(self._cur_frm.get_index()),
+                self.numeric_parameter_ticket(
+                    NumericParameterIndex(self._param_index)),
+            })
+        ticket = {self._control.ticket()}
+        self._vel = self.DeclareVectorOutputPort(
+            "vel", 6, self._calc_vel, prerequisites_of_calc=ticket)
+        self._state = self.DeclareVectorOutputPort(
+            "state", 1, self._calc_state, prerequisites_of_calc=ticket)
 
     def tolerance(self) -> float:
         """The combined error (mm) below which ``state`` reports arrival."""
@@ -86,35 +104,41 @@ class FrameController(LeafSystem):
         return float(k_pv), float(v_m), float(k_pr)
 
     def error(self, context) -> np.ndarray | None:
-        """The combined error e (6, mm) or None when an input is garbage."""
-        ref = self._ref_frm.Eval(context)
-        cur = self._cur_frm.Eval(context)
-        R_ref = ref[:9].reshape(3, 3)
-        R_cur = cur[:9].reshape(3, 3)
-        if not (np.all(np.isfinite(ref[9:])) and np.all(np.isfinite(cur[9:]))
-                and is_rotation(R_ref) and is_rotation(R_cur)):
+        """The combined error e (6, mm), or None when an input is garbage."""
+        ref = self._ref_frm.Eval(context).tolist()
+        cur = self._cur_frm.Eval(context).tolist()
+        if not (frame_is_valid(ref) and frame_is_valid(cur)):
             return None
         k_pr = context.get_numeric_parameter(self._param_index)[2]
-        e = np.empty(6)
-        e[:3] = ref[9:] - cur[9:]
-        e[3:] = k_pr * rotation_log(R_ref @ R_cur.T)
-        return e
+        w = rotation_error_log(ref, cur)
+        return np.array([ref[9] - cur[9], ref[10] - cur[10], ref[11] - cur[11],
+                         k_pr * w[0], k_pr * w[1], k_pr * w[2]])
 
-    def _calc_vel(self, context, output):
-        e = self.error(context)
-        if e is None:
-            output.SetFromVector(np.zeros(6))
+    def _calc_control(self, context, abstract_value):
+        # Plain Python on the 12 + 12 numbers: far cheaper than numpy here.
+        ref = self._ref_frm.Eval(context).tolist()
+        cur = self._cur_frm.Eval(context).tolist()
+        control = abstract_value.get_mutable_value()
+        if not (frame_is_valid(ref) and frame_is_valid(cur)):
+            control[0] = [0.0] * 6
+            control[1] = 0.0
             return
         k_pv, v_m, k_pr = context.get_numeric_parameter(
-            self._param_index).get_value()
-        v = e / k_pv
-        speed = np.sqrt(v @ v)
-        if speed > v_m:
-            v *= v_m / speed
-        v[3:] /= k_pr
-        output.SetFromVector(v)
+            self._param_index).get_value().tolist()
+        w = rotation_error_log(ref, cur)
+        e = [ref[9] - cur[9], ref[10] - cur[10], ref[11] - cur[11],
+             k_pr * w[0], k_pr * w[1], k_pr * w[2]]
+        norm = math.sqrt(sum(x * x for x in e))
+        # v = e / k_pv, scaled to v_m when faster.
+        gain = 1.0 / k_pv
+        if norm * gain > v_m:
+            gain = v_m / norm
+        control[0] = [e[0] * gain, e[1] * gain, e[2] * gain,
+                      w[0] * gain, w[1] * gain, w[2] * gain]
+        control[1] = 1.0 if norm <= self._tolerance else 0.0
+
+    def _calc_vel(self, context, output):
+        output.SetFromVector(self._control.Eval(context)[0])
 
     def _calc_state(self, context, output):
-        e = self.error(context)
-        arrived = e is not None and np.sqrt(e @ e) <= self._tolerance
-        output.SetAtIndex(0, 1.0 if arrived else 0.0)
+        output.SetAtIndex(0, self._control.Eval(context)[1])

@@ -44,8 +44,10 @@ class JacobianInverse(LeafSystem):
     σ_i < σ_0, else 0, and q̇ = V diag(σ_i / (σ_i² + λ_i²)) Uᵀ S b. The damping
     grows as a singular value falls and is continuous in it, so the output
     stays bounded and smooth through the singularity, while well-conditioned
-    directions (and a weak joint task that resolves the redundancy) are
-    solved exactly. Rows that are all
+    directions are solved exactly. A joint task of weight w resolves the
+    redundancy through a direction of singular value about length_scale · w:
+    from w = σ₀ / length_scale (0.1 by default) it is solved exactly, below
+    that it is damped like a near-singular direction. Rows that are all
     zero (weight 0, or an unconnected mixer input) are left out of the SVD.
     The whole vector is then scaled down, its direction kept, until every
     joint is within its velocity limit. A sequence holding NaN or inf gives
@@ -89,13 +91,16 @@ class JacobianInverse(LeafSystem):
             raise ValueError("jinv: singular_threshold and max_damping must "
                              "be > 0")
         self._velocity_limits = velocity_limits
+        self._inverse_velocity_limits = 1.0 / velocity_limits
         self._row_scale = row_scale
-        self._threshold = float(singular_threshold)
-        self._max_damping = float(max_damping)
+        self._inverse_threshold_sq = 1.0 / float(singular_threshold) ** 2
+        self._max_damping_sq = float(max_damping) ** 2
         self._y_jacob = self.DeclareVectorInputPort(
             "y_jacob", self._rows * (self._n + 1))
-        self._vel = self.DeclareVectorOutputPort("vel", self._n,
-                                                 self._calc_vel)
+        self._vel = self.DeclareVectorOutputPort(
+            "vel", self._n, self._calc_vel,
+            prerequisites_of_calc={
+                self.input_port_ticket(self._y_jacob.get_index())})
 
     def velocity_limits(self) -> np.ndarray:
         return self._velocity_limits.copy()
@@ -104,24 +109,39 @@ class JacobianInverse(LeafSystem):
         """Joint velocities for one flat sequence (the output's arithmetic)."""
         table = np.asarray(sequence, dtype=float).reshape(
             self._rows, self._n + 1)
-        if not np.all(np.isfinite(table)):
+        if not np.isfinite(table).all():
             return np.zeros(self._n)
-        scaled = table * self._row_scale[:, None]
-        scaled = scaled[np.any(scaled != 0.0, axis=1)]
-        if scaled.shape[0] == 0:
-            return np.zeros(self._n)
+        active = table.any(axis=1)
+        if not active.all():
+            if not active.any():
+                return np.zeros(self._n)
+            scaled = table[active] * self._row_scale[active, None]
+        else:
+            scaled = table * self._row_scale[:, None]
         b = scaled[:, 0]
-        U, s, Vt = np.linalg.svd(scaled[:, 1:], full_matrices=False)
-        damping_sq = self._max_damping ** 2 * np.maximum(
-            0.0, 1.0 - (s / self._threshold) ** 2)
-        denominator = s * s + damping_sq
-        gain = np.divide(s, denominator, out=np.zeros_like(s),
-                         where=denominator > 0)
-        qdot = Vt.T @ (gain * (U.T @ b))
-        ratio = np.max(np.abs(qdot) / self._velocity_limits)
+        A = scaled[:, 1:]
+        # The SVD A = U Σ Vᵀ through the eigen-decomposition of the smaller
+        # Gram matrix (A Aᵀ = U Σ² Uᵀ, or AᵀA = V Σ² Vᵀ): the same singular
+        # values and directions at a fraction of the cost on these sizes.
+        if A.shape[0] <= self._n:
+            sigma_sq, U = np.linalg.eigh(A @ A.T)
+            gain = self._inverse_gain(sigma_sq)
+            qdot = A.T @ (U @ (gain * (b @ U)))
+        else:
+            sigma_sq, V = np.linalg.eigh(A.T @ A)
+            gain = self._inverse_gain(sigma_sq)
+            qdot = V @ (gain * ((b @ A) @ V))
+        ratio = (np.abs(qdot) * self._inverse_velocity_limits).max()
         if ratio > 1.0:
             qdot /= ratio
         return qdot
+
+    def _inverse_gain(self, sigma_sq):
+        """1 / (σ² + λ²), λ² = λ_max² (1 − σ²/σ₀²) below σ₀, else 0."""
+        sigma_sq = np.maximum(sigma_sq, 0.0)
+        damping_sq = self._max_damping_sq * np.maximum(
+            0.0, 1.0 - sigma_sq * self._inverse_threshold_sq)
+        return 1.0 / (sigma_sq + damping_sq)
 
     def _calc_vel(self, context, output):
         output.SetFromVector(self.solve(self._y_jacob.Eval(context)))

@@ -24,7 +24,9 @@ class JointIntegrator(LeafSystem):
     hold, so q_next = q + period · v is exact): each joint's speed is clipped
     to its limit; with ``acceleration_limits`` the change of speed per step
     is bounded and each joint brakes in time to stop at its software limit
-    (stopping distance v² / 2a); the new angle is clamped to the limit. A
+    (stopping within the distance left); the new angle is clamped to the
+    limit (a start beyond ``position_limits`` but within ``start_limits`` may
+    stay there, never move further out). A
     command holding NaN or inf is treated as zero: the arm holds still.
     ``position`` (7) are the angles; ``state`` (14) is [q; v] with v the
     velocity actually applied, for a servo that follows it.
@@ -32,6 +34,7 @@ class JointIntegrator(LeafSystem):
 
     def __init__(self, *, initial_positions=None, period=1e-3,
                  position_limits=POSITION_LIMITS,
+                 start_limits=POSITION_LIMITS,
                  velocity_limits=VELOCITY_LIMITS,
                  acceleration_limits=None):
         super().__init__()
@@ -40,7 +43,10 @@ class JointIntegrator(LeafSystem):
             raise ValueError(f"vel_7dof: time_step must be > 0, got {period}")
         self._period = float(period)
         self._q_max = np.asarray(position_limits, dtype=float)
+        self._q_min = -self._q_max
+        self._start_limits = np.asarray(start_limits, dtype=float)
         self._v_max = np.asarray(velocity_limits, dtype=float)
+        self._v_min = -self._v_max
         self._a_max = (None if acceleration_limits is None
                        else np.asarray(acceleration_limits, dtype=float))
         q0 = np.zeros(NUM_JOINTS) if initial_positions is None else \
@@ -61,12 +67,12 @@ class JointIntegrator(LeafSystem):
         if q.size != NUM_JOINTS or not np.all(np.isfinite(q)):
             raise ValueError(f"vel_7dof: initial positions must be "
                              f"{NUM_JOINTS} finite angles (rad), got {q}")
-        outside = np.flatnonzero(np.abs(q) > self._q_max)
+        outside = np.flatnonzero(np.abs(q) > self._start_limits)
         if outside.size:
             i = outside[0]
             raise ValueError(
                 f"vel_7dof: initial position of joint {i} ({q[i]:.4f} rad) "
-                f"is outside its software limit ±{self._q_max[i]:.4f}")
+                f"is outside its software limit ±{self._start_limits[i]:.4f}")
         return q
 
     def set_positions(self, context, q):
@@ -76,24 +82,36 @@ class JointIntegrator(LeafSystem):
 
     def _update(self, context, discrete_state):
         x = context.get_discrete_state(self._xd_index).get_value()
-        q, v_prev = x[:NUM_JOINTS], x[NUM_JOINTS:]
+        q = x[:NUM_JOINTS]
         v = self._vel.Eval(context)
-        if not np.all(np.isfinite(v)):
+        if not np.isfinite(v).all():
             v = np.zeros(NUM_JOINTS)
-        v = np.clip(v, -self._v_max, self._v_max)
+        v = np.minimum(np.maximum(v, self._v_min), self._v_max)
         dt = self._period
         if self._a_max is not None:
+            v_prev = x[NUM_JOINTS:]
             dv = self._a_max * dt
-            v = np.clip(v, v_prev - dv, v_prev + dv)
-            # Brake so the joint can stop at the limit at this deceleration.
-            v_stop_up = np.sqrt(2 * self._a_max * np.maximum(
-                self._q_max - q, 0.0))
-            v_stop_down = np.sqrt(2 * self._a_max * np.maximum(
-                self._q_max + q, 0.0))
-            v = np.clip(v, -v_stop_down, v_stop_up)
-        q_next = np.clip(q + dt * v, -self._q_max, self._q_max)
-        discrete_state.get_mutable_vector(self._xd_index).SetFromVector(
-            np.r_[q_next, (q_next - q) / dt])
+            v = np.minimum(np.maximum(v, v_prev - dv), v_prev + dv)
+            # Brake so the joint stops at the limit, decelerating by at most
+            # a·dt per step.
+            v = np.minimum(v, self._stop_speed(self._q_max - q))
+            v = np.maximum(v, -self._stop_speed(self._q_max + q))
+        # A start outside narrowed limits may stay, but never move outward.
+        q_next = np.minimum(np.maximum(q + dt * v, np.minimum(self._q_min, q)),
+                            np.maximum(self._q_max, q))
+        x_next = discrete_state.get_mutable_vector(self._xd_index)\
+            .get_mutable_value()
+        x_next[NUM_JOINTS:] = (q_next - q) * (1.0 / dt)
+        x_next[:NUM_JOINTS] = q_next
+
+    def _stop_speed(self, distance):
+        """The fastest speed from which steps of x, x − 1, …, x − n (in units
+        of a·dt, n = floor x) cover exactly ``distance``: with D the distance
+        in units of a·dt², D = (n + 1) x − n (n + 1) / 2."""
+        a_dt = self._a_max * self._period
+        D = np.maximum(distance, 0.0) / (a_dt * self._period)
+        n = np.floor(np.sqrt(0.25 + 2.0 * D) - 0.5)
+        return a_dt * (D + 0.5 * n * (n + 1)) / (n + 1)
 
     def _calc_position(self, context, output):
         output.SetFromVector(

@@ -74,7 +74,7 @@ class Mixer(LeafSystem):
         """Sets the weights of task ``name`` in ``context``. Raises
         ValueError (old weights kept) for an unknown name, a wrong count, or
         negative or non-finite weights."""
-        if name not in TASKS:
+        if not isinstance(name, str) or name not in TASKS:
             raise ValueError(f"mixer.set_weight: unknown task {name!r}; the "
                              f"tasks are {self.get_keys()}")
         values = self._checked_weight(name, weight)
@@ -83,7 +83,7 @@ class Mixer(LeafSystem):
 
     def get_weight(self, context, name):
         """The weights of task ``name`` as a list; [] for an unknown name."""
-        if name not in TASKS:
+        if not isinstance(name, str) or name not in TASKS:
             return []
         return context.get_numeric_parameter(
             self._weight_index[name]).CopyToVector().tolist()

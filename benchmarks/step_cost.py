@@ -1,0 +1,179 @@
+#!/usr/bin/env python3
+"""Per-step cost of the RMRC diagram beside Drake's own differential IK.
+
+In one process, in alternating runs, measures the median wall time per 1 ms
+step of:
+
+  (a) the specification's figure (MakeRmrcDiagram) with the kinematic arm
+      and no display;
+  (b) Drake's DifferentialInverseKinematicsIntegrator on MakePa10Plant(),
+      the PA10 speed and position limits, the same start and target, 1 ms
+      steps (a QP per step, in C++);
+  (c) the framework's floor: nine pass-through Python systems in a loop,
+      one of them a 1 ms discrete update (the shape of the figure with no
+      arithmetic);
+
+then the same figure with the dynamic arm and with the Meshcat display on,
+and prints the table and the ratios a/b and a/c.
+"""
+
+import argparse
+import platform
+import statistics
+import time
+
+import numpy as np
+
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.inverse_kinematics import (
+    DifferentialInverseKinematicsIntegrator,
+    DifferentialInverseKinematicsParameters)
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantValueSource
+
+from pa10drake.frames import transform_from_frame
+from pa10drake.pa10 import (
+    FLANGE_FRAME_NAME, POSITION_LIMITS, VELOCITY_LIMITS, MakePa10Plant)
+from pa10drake.scenario import LoadScenario, Pose
+from pa10drake.station import MakeRmrcDiagram
+
+STEP = 1e-3
+
+
+def figure_scenario(kind="kinematic"):
+    """Default start, flange as the tool, base at the origin, one target."""
+    scenario = LoadScenario()
+    scenario.arm.kind = kind
+    scenario.base_in_world = Pose()
+    scenario.tool = Pose()
+    scenario.waypoints = [Pose(xyz_mm=[650.0, 250.0, 500.0],
+                               rpy_deg=[180.0, 0.0, 0.0])]
+    return scenario
+
+
+def make_figure(kind="kinematic", meshcat=None):
+    return MakeRmrcDiagram(figure_scenario(kind), meshcat)
+
+
+def make_drake_diff_ik():
+    scenario = figure_scenario()
+    plant = MakePa10Plant()
+    params = DifferentialInverseKinematicsParameters(7, 7)
+    params.set_joint_velocity_limits((-VELOCITY_LIMITS, VELOCITY_LIMITS))
+    params.set_joint_position_limits((-POSITION_LIMITS, POSITION_LIMITS))
+    params.set_nominal_joint_position(scenario.initial_positions())
+    builder = DiagramBuilder()
+    integrator = builder.AddSystem(DifferentialInverseKinematicsIntegrator(
+        plant, plant.world_frame(), plant.GetFrameByName(FLANGE_FRAME_NAME),
+        STEP, params))
+    target = builder.AddSystem(ConstantValueSource(AbstractValue.Make(
+        transform_from_frame(scenario.waypoints[0].frame()))))
+    builder.Connect(target.get_output_port(),
+                    integrator.GetInputPort("X_AE_desired"))
+    diagram = builder.Build()
+
+    def make_context():
+        context = diagram.CreateDefaultContext()
+        integrator.SetPositions(
+            integrator.GetMyMutableContextFromRoot(context),
+            scenario.initial_positions())
+        return context
+
+    return diagram, make_context
+
+
+class PassThrough(LeafSystem):
+    def __init__(self):
+        super().__init__()
+        self._u = self.DeclareVectorInputPort("u", 7)
+        self.DeclareVectorOutputPort("y", 7, self._calc)
+
+    def _calc(self, context, output):
+        output.SetFromVector(self._u.Eval(context))
+
+
+class Holder(LeafSystem):
+    def __init__(self):
+        super().__init__()
+        self._u = self.DeclareVectorInputPort("u", 7)
+        state = self.DeclareDiscreteState(7)
+        self.DeclarePeriodicDiscreteUpdateEvent(STEP, 0.0, self._update)
+        self.DeclareStateOutputPort("y", state)
+
+    def _update(self, context, discrete_state):
+        discrete_state.set_value(0, self._u.Eval(context) * 0.999 + 1e-3)
+
+
+def make_floor(n=9):
+    builder = DiagramBuilder()
+    holder = builder.AddSystem(Holder())
+    previous = holder.get_output_port()
+    for _ in range(n - 1):
+        system = builder.AddSystem(PassThrough())
+        builder.Connect(previous, system.get_input_port())
+        previous = system.get_output_port()
+    builder.Connect(previous, holder.get_input_port())
+    return builder.Build()
+
+
+def per_step_us(diagram, steps, make_context=None):
+    """Microseconds per step of ``steps`` 1 ms steps from a fresh start."""
+    context = (make_context or diagram.CreateDefaultContext)()
+    simulator = Simulator(diagram, context)
+    simulator.Initialize()
+    start = time.perf_counter()
+    simulator.AdvanceTo(steps * STEP)
+    return (time.perf_counter() - start) / steps * 1e6
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__,
+                                     formatter_class=argparse.RawTextHelpFormatter)
+    parser.add_argument("--steps", type=int, default=2000,
+                        help="steps per run (default 2000)")
+    parser.add_argument("--runs", type=int, default=7,
+                        help="alternating runs of each (default 7)")
+    parser.add_argument("--no-extras", action="store_true",
+                        help="skip the dynamic-arm and display rows")
+    args = parser.parse_args()
+
+    figure = make_figure()
+    floor = make_floor()
+    diff_ik, diff_ik_context = make_drake_diff_ik()
+    cases = {
+        "(a) figure, kinematic arm": lambda: per_step_us(figure, args.steps),
+        "(b) Drake DiffIK integrator": lambda: per_step_us(
+            diff_ik, args.steps, diff_ik_context),
+        "(c) floor: 9 Python systems": lambda: per_step_us(floor, args.steps),
+    }
+    if not args.no_extras:
+        from pydrake.geometry import Meshcat
+        dynamic = make_figure("dynamic")
+        displayed = make_figure(meshcat=Meshcat())
+        cases["figure, dynamic arm"] = lambda: per_step_us(dynamic, args.steps)
+        cases["figure, kinematic + display"] = lambda: per_step_us(
+            displayed, args.steps)
+    samples = {name: [] for name in cases}
+    for name, run in cases.items():  # warm-up
+        run()
+    for _ in range(args.runs):
+        for name, run in cases.items():
+            samples[name].append(run())
+    median = {name: statistics.median(v) for name, v in samples.items()}
+    print(f"machine: {platform.processor() or platform.machine()}, "
+          f"{platform.python_implementation()} {platform.python_version()}; "
+          f"{args.runs} alternating runs of {args.steps} steps of 1 ms")
+    print(f"{'case':34} {'median µs/step':>15} {'min':>8} {'max':>8}")
+    for name, values in samples.items():
+        print(f"{name:34} {median[name]:15.1f} {min(values):8.1f} "
+              f"{max(values):8.1f}")
+    a = median["(a) figure, kinematic arm"]
+    b = median["(b) Drake DiffIK integrator"]
+    c = median["(c) floor: 9 Python systems"]
+    print(f"ratio a/b (figure / Drake DiffIK): {a / b:.2f}")
+    print(f"ratio a/c (figure / framework floor): {a / c:.2f}")
+
+
+if __name__ == "__main__":
+    main()
