@@ -19,7 +19,7 @@ $(STAMP): pyproject.toml
 
 demo: $(STAMP)
 	mkdir -p $(OUT)
-	$(VENV)/bin/pa10drake sim --no-meshcat --log $(OUT)/demo.npz --plot $(OUT)/demo.png
+	$(VENV)/bin/pa10drake sim --log $(OUT)/demo.npz --record $(OUT)/demo.html --plot $(OUT)/demo.png
 
 # pytest's exit code 5 (no tests collected) is a failure, not a pass.
 test: $(STAMP)

@@ -107,17 +107,17 @@ class ForwardKinematics(LeafSystem):
         self._plant.SetPositions(plant_context, q)
         tool = context.get_numeric_parameter(self._tool_index).get_value()
         p_FT = tool[9:] * (1.0 / MM_PER_M)
-        X_BF = self._flange.CalcPoseInWorld(plant_context)
-        R_BF = X_BF.rotation().matrix()
+        X_BF = self._flange.CalcPoseInWorld(plant_context).GetAsMatrix34()
+        R_BF = X_BF[:, :3]
         frame = value.frame
         frame[:9] = (R_BF @ tool[:9].reshape(3, 3)).ravel()
-        frame[9:] = (X_BF.translation() + R_BF @ p_FT) * MM_PER_M
+        frame[9:] = (X_BF[:, 3] + R_BF @ p_FT) * MM_PER_M
         J_BT = self._plant.CalcJacobianSpatialVelocity(
             plant_context, JacobianWrtVariable.kV, self._flange, p_FT,
             self._world, self._world)
-        jacob = value.jacob
-        jacob[:21] = J_BT[3:].ravel() * MM_PER_M
-        jacob[21:] = J_BT[:3].ravel()
+        # Drake orders spatial velocity [ω; v]; the wire format is [v; ω].
+        value.jacob[:21] = J_BT[3:].ravel() * MM_PER_M
+        value.jacob[21:] = J_BT[:3].ravel()
 
     def _calc_frame(self, context, output):
         output.SetFromVector(self._kinematics.Eval(context).frame)

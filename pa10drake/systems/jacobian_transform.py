@@ -50,8 +50,8 @@ class JacobianTransform(LeafSystem):
     def _calc_y_jacob(self, context, output):
         R = context.get_numeric_parameter(
             self._trans_index).get_value()[:9].reshape(3, 3)
-        J = self._jacob.Eval(context).reshape(6, NUM_JOINTS)
+        # Both 3-row blocks of J rotate by R: one broadcast product.
+        J = self._jacob.Eval(context).reshape(2, 3, NUM_JOINTS)
         table = output.get_mutable_value().reshape(6, NUM_JOINTS + 1)
         table[:, 0] = self._vel.Eval(context)
-        table[:3, 1:] = R @ J[:3]
-        table[3:, 1:] = R @ J[3:]
+        table[:, 1:] = (R @ J).reshape(6, NUM_JOINTS)

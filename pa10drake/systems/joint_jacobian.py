@@ -27,7 +27,9 @@ class JointJacobian(LeafSystem):
         self.set_name("j_jacob")
         self._vel = self.DeclareVectorInputPort("vel", NUM_JOINTS)
         self._y_jacob = self.DeclareVectorOutputPort(
-            "y_jacob", NUM_JOINTS * (NUM_JOINTS + 1), self._calc_y_jacob)
+            "y_jacob", NUM_JOINTS * (NUM_JOINTS + 1), self._calc_y_jacob,
+            prerequisites_of_calc={
+                self.input_port_ticket(self._vel.get_index())})
         self._identity = np.eye(NUM_JOINTS)
 
     def _calc_y_jacob(self, context, output):

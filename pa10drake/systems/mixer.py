@@ -94,9 +94,10 @@ class Mixer(LeafSystem):
         for name, (rows, _) in TASKS.items():
             block = out[first:first + rows]
             port = self._inputs[name]
-            if port.HasValue(context):
-                weights = context.get_numeric_parameter(
-                    self._weight_index[name]).get_value()
+            weights = context.get_numeric_parameter(
+                self._weight_index[name]).get_value()
+            # A task of weight zero, or unconnected, gives zero rows.
+            if weights.any() and port.HasValue(context):
                 np.multiply(port.Eval(context).reshape(rows, _COLUMNS),
                             weights[:, None], out=block)
             else:
