@@ -7,7 +7,7 @@ OUT := out
 
 export DRAKE_DEPRECATION_RUNTIME_SEVERITY = error
 
-.PHONY: venv demo test bench clean
+.PHONY: venv demo test bench soak clean
 
 venv: $(STAMP)
 
@@ -26,6 +26,14 @@ test: $(STAMP)
 	$(PY) -m pytest -q -ra; rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
 	exit $$rc
+
+# Per-step cost beside Drake's differential IK (benchmarks/step_cost.py).
+bench: $(STAMP)
+	$(PY) benchmarks/step_cost.py
+
+# 10,000 random closed-loop examples (about half an hour); prints the counts.
+soak: $(STAMP)
+	PA10_SOAK=1 $(PY) -m pytest -q -s tests/test_robustness.py -k closed_loop
 
 clean:
 	rm -rf $(VENV) $(OUT) build *.egg-info

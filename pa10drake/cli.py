@@ -101,34 +101,50 @@ def _run(simulator, scenario, move, move_context):
     return time.monotonic() - start
 
 
-def _sim(args) -> int:
+def _execute(args, scenario, *, command) -> int:
+    """Builds the scenario's diagram and runs it: `sim` and `hw` alike."""
     from pydrake.systems.analysis import Simulator
     from pa10drake.plotting import PlotLog
     from pa10drake.station import MakeRmrcDiagram
 
-    scenario = _load_scenario(args)
-    if args.rate is not None and not args.rate >= 0:
-        raise ValueError(f"--rate must be >= 0, got {args.rate}")
+    hardware = scenario.arm.kind == "hardware"
     meshcat = _start_meshcat(scenario, args)
-    want_log = args.log is not None or args.plot is not None
+    want_log = args.log is not None or getattr(args, "plot", None) is not None
     diagram = MakeRmrcDiagram(scenario, meshcat, log=want_log)
     simulator = Simulator(diagram)
-    # With Meshcat, real time unless told otherwise; headless, flat out.
-    rate = args.rate if args.rate is not None else (
+    # The real arm runs at real time; a simulation at real time with
+    # Meshcat (unless told otherwise), flat out headless.
+    rate = 1.0 if hardware else args.rate if args.rate is not None else (
         1.0 if meshcat is not None else 0.0)
     simulator.set_target_realtime_rate(rate)
-    if args.record:
+    if getattr(args, "record", None):
         meshcat.StartRecording(frames_per_second=32.0,
                                set_visualizations_while_recording=True)
-    simulator.Initialize()
+    if hardware:
+        print(f"waiting for the PA10 driver on {scenario.arm.lcm_url} ...",
+              flush=True)
+    try:
+        simulator.Initialize()
+    except RuntimeError as e:
+        if "Timed out" not in str(e):
+            raise
+        raise ValueError(
+            f"no status from the PA10 driver on PA10_STATUS at "
+            f"{scenario.arm.lcm_url} within {scenario.arm.wait_timeout} s; "
+            f"is `pa10drake driver --emulate` running?") from None
     context = simulator.get_context()
     move = diagram.GetSubsystemByName("move")
     move_context = move.GetMyContextFromRoot(context)
+    late = _count_late_steps(simulator, scenario) if hardware else None
 
     wall = _run(simulator, scenario, move, move_context)
-    print(f"simulated {scenario.duration:.1f} s in {wall:.1f} s "
+    print(f"{command}: {scenario.duration:.1f} s in {wall:.1f} s "
           f"({scenario.duration / wall:.2f}× real time)")
-    if args.record:
+    if late is not None:
+        print(f"late steps (more than one command period, "
+              f"{scenario.arm.command_period * 1e3:.0f} ms, behind real "
+              f"time): {late['late']} of {late['steps']}")
+    if getattr(args, "record", None):
         meshcat.StopRecording()
         meshcat.PublishRecording()
         with open(args.record, "w") as f:
@@ -144,12 +160,53 @@ def _sim(args) -> int:
         if args.log is not None:
             np.savez(args.log, **arrays)
             print(f"log: {args.log}")
-        if args.plot is not None:
+        if getattr(args, "plot", None) is not None:
             PlotLog(arrays, args.plot, v_m=scenario.frm_ctrl.v_m,
-                    title=f"pa10drake sim {args.scenario or '(default)'}")
+                    title=f"pa10drake {command} "
+                          f"{args.scenario or '(default)'}")
             print(f"plot: {args.plot}")
     _wait_for_ctrl_c(meshcat)
     return 0
+
+
+def _count_late_steps(simulator, scenario):
+    """Counts, through a simulator monitor, the steps taken more than one
+    command period behind the wall clock."""
+    from pydrake.systems.framework import EventStatus
+    counts = {"late": 0, "steps": 0}
+    start = time.monotonic()
+
+    def monitor(context):
+        counts["steps"] += 1
+        if time.monotonic() - start - context.get_time() > \
+                scenario.arm.command_period:
+            counts["late"] += 1
+        return EventStatus.DidNothing()
+
+    simulator.set_monitor(monitor)
+    return counts
+
+
+def _sim(args) -> int:
+    scenario = _load_scenario(args)
+    if scenario.arm.kind == "hardware":
+        raise ValueError("this scenario drives the real arm; run it with "
+                         "`pa10drake hw`")
+    if args.rate is not None and not args.rate >= 0:
+        raise ValueError(f"--rate must be >= 0, got {args.rate}")
+    return _execute(args, scenario, command="sim")
+
+
+def _hw(args) -> int:
+    from pa10drake.scenario import LoadScenario
+    scenario = _load_scenario(args) if args.scenario else LoadScenario()
+    if args.scenario is None and args.duration is not None:
+        scenario.duration = args.duration
+    if scenario.arm.kind != "hardware":
+        scenario.arm.kind = "hardware"
+    if args.lcm_url is not None:
+        scenario.arm.lcm_url = args.lcm_url
+    return _execute(args, scenario, command="hw")
 
 
 def _diagram(args) -> int:
@@ -189,6 +246,30 @@ def _parser() -> argparse.ArgumentParser:
                           "possible)")
     sim.set_defaults(run=_sim)
 
+    hw = commands.add_parser(
+        "hw", help="run the same diagram on the real arm (figure 2-3)",
+        description="Run the RMRC diagram with pa10vel in place of the "
+                    "simulator: joint velocities to the PA10 driver over "
+                    "LCM, measured angles back. Start `pa10drake driver` "
+                    "first. Runs at real time.")
+    hw.add_argument("scenario", nargs="?", default=None,
+                    help="scenario YAML (default: the default tour on the "
+                         "hardware path, as diagrams/hardware.yaml)")
+    hw.add_argument("--duration", type=float, default=None,
+                    help="seconds (default: the scenario's)")
+    hw.add_argument("--no-meshcat", action="store_true",
+                    help="run without the Meshcat display of the measured arm")
+    hw.add_argument("--log", metavar="F.npz", default=None,
+                    help="write t, th, vel, frame, target, state arrays")
+    hw.add_argument("--lcm-url", default=None,
+                    help="LCM URL (default: the scenario's; ttl=0)")
+    hw.set_defaults(run=_hw, record=None, plot=None, rate=None)
+
+    driver = commands.add_parser(
+        "driver", add_help=False,
+        help="run the PA10 driver process (`pa10drake driver --help`)",
+        description="The PA10 driver: the 1 kHz loop and all safety.")
+
     diagram = commands.add_parser(
         "diagram", help="draw the diagram's wiring (SVG, PNG or DOT)",
         description="Draw the wiring of the scenario's diagram, subsystems "
@@ -213,6 +294,10 @@ def _parser() -> argparse.ArgumentParser:
 def main(argv=None) -> int:
     parser = _parser()
     argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["driver"]:
+        # The driver process parses its own options.
+        from pa10drake.driver.main import main as driver_main
+        return driver_main(argv[1:])
     args = parser.parse_args(argv)
     if args.command is None:
         args = parser.parse_args(["sim"] + argv)

@@ -54,9 +54,13 @@ class MixerWeights:
 
 @dataclasses.dataclass
 class Arm:
-    """Which arm the control diagram drives."""
+    """Which arm the control diagram drives: a simulated one (kinematic,
+    dynamic) or the real one through its driver (hardware, over LCM)."""
     kind: str = "kinematic"
     lcm_url: str = DEFAULT_LCM_URL
+    # Hardware: seconds between commands; seconds to wait for the driver.
+    command_period: float = 0.005
+    wait_timeout: float = 5.0
 
 
 def _default_waypoints():
@@ -153,6 +157,10 @@ def ValidateScenario(scenario: Scenario) -> Scenario:
            f"dwell_time must be >= 0, got {scenario.dwell_time}")
     _check(scenario.arm.kind in ARM_KINDS,
            f"arm.kind must be one of {ARM_KINDS}, got {scenario.arm.kind!r}")
+    for name in ("command_period", "wait_timeout"):
+        value = getattr(scenario.arm, name)
+        _check(np.isfinite(value) and value > 0,
+               f"arm.{name} must be > 0, got {value}")
     return scenario
 
 

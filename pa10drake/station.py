@@ -11,7 +11,7 @@ from pa10drake.scenario import LoadScenario, Scenario, ValidateScenario
 from pa10drake.systems import (
     ArmSimulator, CoordinateTransform, ForwardKinematics, FrameController,
     JacobianInverse, JacobianTransform, JointJacobian, Mixer, MoveCommand,
-    Pa10Display, VelocitySliders)
+    Pa10Display, Pa10Hardware, VelocitySliders)
 
 # Loggers MakeRmrcDiagram(log=True) adds: name → (system, output port).
 LOGGED_SIGNALS = {
@@ -38,14 +38,22 @@ class RmrcSystems:
     joint_input: object  # the constant joint_velocity source, or slider
 
 
-def MakeArm(scenario: Scenario):
-    """The arm of the scenario: vel_7dof in either simulated mode."""
-    if scenario.arm.kind in ("kinematic", "dynamic"):
-        return ArmSimulator(mode=scenario.arm.kind,
-                            initial_positions=scenario.initial_positions(),
-                            time_step=scenario.time_step)
-    raise ValueError(f"scenario: arm.kind {scenario.arm.kind!r} is not a "
-                     f"simulated arm")
+def MakeArm(scenario: Scenario, *, lcm=None):
+    """The arm of the scenario: vel_7dof (kinematic or dynamic) in
+    simulation, pa10vel (over LCM, ``lcm`` or the scenario's URL) on the
+    hardware path."""
+    if scenario.arm.kind == "hardware":
+        return Pa10Hardware(lcm_url=scenario.arm.lcm_url, lcm=lcm,
+                            command_period=scenario.arm.command_period,
+                            wait_timeout=scenario.arm.wait_timeout)
+    return ArmSimulator(mode=scenario.arm.kind,
+                        initial_positions=scenario.initial_positions(),
+                        time_step=scenario.time_step)
+
+
+def ArmAnglesPort(arm):
+    """The arm's port for pa10fk: vel_7dof's th2, pa10vel's th."""
+    return arm.GetOutputPort("th2" if arm.HasOutputPort("th2") else "th")
 
 
 def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
@@ -103,22 +111,25 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
     connect(s.j_jacob.GetOutputPort("y_jacob"), s.mixer.GetInputPort("joint"))
     connect(s.mixer.GetOutputPort("out"), s.jinv.GetInputPort("y_jacob"))
     connect(s.jinv.GetOutputPort("vel"), s.arm.GetInputPort("vel"))
-    connect(s.arm.GetOutputPort("th2"), s.pa10fk.GetInputPort("th"))
+    connect(ArmAnglesPort(s.arm), s.pa10fk.GetInputPort("th"))
     return systems
 
 
 def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
-                    log: bool = False) -> Diagram:
+                    log: bool = False, lcm=None) -> Diagram:
     """The specification's figure as a Diagram named "rmrc".
 
     ``scenario`` defaults to the embedded default tour. With ``meshcat``,
     pa10disp draws the arm (``th``) and the target there. With ``log``, vector
     loggers named ``log_th``, ``log_vel``, ``log_frame``, ``log_target`` and
-    ``log_state`` record every step (see LOGGED_SIGNALS).
+    ``log_state`` record every step (see LOGGED_SIGNALS). With a hardware
+    scenario the arm is pa10vel (``lcm`` is an optional DrakeLcm to use);
+    every other subsystem and connection is the same.
     """
     scenario = scenario if scenario is not None else LoadScenario()
     builder = DiagramBuilder()
-    systems = AddRmrc(builder, scenario, meshcat=meshcat)
+    arm = MakeArm(scenario, lcm=lcm)
+    systems = AddRmrc(builder, scenario, arm=arm, meshcat=meshcat)
     if meshcat is not None:
         display = builder.AddSystem(Pa10Display(
             meshcat, base_in_world=scenario.base_in_world.frame(),

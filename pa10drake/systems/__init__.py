@@ -5,6 +5,9 @@ from pa10drake.systems.coordinate_transform import CoordinateTransform
 from pa10drake.systems.display import Pa10Display
 from pa10drake.systems.display_markers import Pa10Markers
 from pa10drake.systems.forward_kinematics import ForwardKinematics
+from pa10drake.systems.hardware import Pa10Hardware
+from pa10drake.systems.hardware_command_sender import Pa10CommandSender
+from pa10drake.systems.hardware_status_receiver import Pa10StatusReceiver
 from pa10drake.systems.frame_controller import FrameController
 from pa10drake.systems.jacobian_inverse import JacobianInverse
 from pa10drake.systems.jacobian_transform import JacobianTransform
@@ -18,5 +21,6 @@ __all__ = [
     "ArmSimulator", "CoordinateTransform", "ForwardKinematics",
     "FrameController", "JacobianInverse", "JacobianTransform",
     "JointIntegrator", "JointJacobian", "Mixer", "MoveCommand", "Pa10Display",
-    "Pa10Markers", "VelocitySliders",
+    "Pa10CommandSender", "Pa10Hardware", "Pa10Markers", "Pa10StatusReceiver",
+    "VelocitySliders",
 ]

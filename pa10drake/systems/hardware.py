@@ -1,0 +1,91 @@
+"""pa10vel: the real PA10 through its driver process, over LCM."""
+
+import secrets
+
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.lcm import (
+    LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem)
+
+from pa10drake.driver.driver import COMMAND_CHANNEL, STATUS_CHANNEL
+from pa10drake.lcmtypes import lcmt_pa10_command, lcmt_pa10_status
+from pa10drake.scenario import DEFAULT_LCM_URL
+from pa10drake.systems.hardware_command_sender import Pa10CommandSender
+from pa10drake.systems.hardware_status_receiver import Pa10StatusReceiver
+
+
+class Pa10Hardware(Diagram):
+    """Sends joint velocities to the PA10 driver and reads the angles back.
+
+    .. pydrake_system::
+
+        name: pa10vel
+        input_ports:
+        - vel
+        output_ports:
+        - th
+
+    Drake's pattern for real arms: this diagram only talks LCM; the driver
+    process (``pa10drake driver``) owns the 1 ms loop and all safety.
+    Inside: an LcmInterfaceSystem (polled at every simulator step, so status
+    is drained at least every ``poll_period`` = 1 ms), a subscriber to
+    ``PA10_STATUS`` that on ``Simulator.Initialize()`` waits up to
+    ``wait_timeout`` seconds for the first status (else RuntimeError), the
+    status receiver (``th``: latched measured angles; the driver's speed
+    limits; readiness), the command sender (checks ``vel`` against the
+    driver's limits, zero unless ready) and a publisher of ``PA10_COMMAND``
+    every ``command_period`` (default 5 ms).
+
+    Pass ``lcm`` (a DrakeLcm) to share one LCM instance, or ``lcm_url``
+    (default ttl=0: nothing leaves the host).
+    """
+
+    def __init__(self, *, lcm_url=DEFAULT_LCM_URL, lcm=None,
+                 command_period=0.005, poll_period=1e-3, stale_after=0.05,
+                 wait_timeout=5.0, session_id=None):
+        super().__init__()
+        if not command_period > 0:
+            raise ValueError(f"pa10vel: command_period must be > 0, got "
+                             f"{command_period}")
+        self._lcm = lcm if lcm is not None else DrakeLcm(lcm_url)
+        self._session_id = (session_id if session_id is not None
+                            else 1 + secrets.randbelow(2 ** 62))
+        builder = DiagramBuilder()
+        interface = builder.AddNamedSystem(
+            "lcm", LcmInterfaceSystem(self._lcm))
+        subscriber = builder.AddNamedSystem(
+            "status_subscriber", LcmSubscriberSystem.Make(
+                STATUS_CHANNEL, lcmt_pa10_status, interface,
+                use_cpp_serializer=False,
+                wait_for_message_on_initialization_timeout=wait_timeout))
+        receiver = builder.AddSystem(Pa10StatusReceiver(
+            session_id=self._session_id, poll_period=poll_period,
+            stale_after=stale_after))
+        sender = builder.AddSystem(Pa10CommandSender(
+            session_id=self._session_id, period=command_period))
+        publisher = builder.AddNamedSystem(
+            "command_publisher", LcmPublisherSystem.Make(
+                COMMAND_CHANNEL, lcmt_pa10_command, interface,
+                use_cpp_serializer=False, publish_period=command_period))
+        builder.Connect(subscriber.get_output_port(),
+                        receiver.GetInputPort("status"))
+        builder.Connect(receiver.GetOutputPort("velocity_limit"),
+                        sender.GetInputPort("velocity_limit"))
+        builder.Connect(receiver.GetOutputPort("ready"),
+                        sender.GetInputPort("ready"))
+        builder.Connect(sender.GetOutputPort("command"),
+                        publisher.get_input_port())
+        builder.ExportInput(sender.GetInputPort("vel"), "vel")
+        builder.ExportOutput(receiver.GetOutputPort("th"), "th")
+        builder.ExportOutput(receiver.GetOutputPort("ready"), "ready")
+        builder.ExportOutput(sender.GetOutputPort("scaled"), "scaled")
+        builder.BuildInto(self)
+        self.set_name("pa10vel")
+        self._receiver = receiver
+        self._sender = sender
+
+    def lcm(self) -> DrakeLcm:
+        return self._lcm
+
+    def session_id(self) -> int:
+        return self._session_id
