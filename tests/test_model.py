@@ -92,6 +92,9 @@ def test_model_loads_from_an_installed_wheel(tmp_path):
         names = archive.namelist()
         assert "pa10drake/models/pa10.urdf" in names
         assert "pa10drake/models/package.xml" in names
+        for module in ("systems/hardware.py", "driver/driver.py",
+                       "lcmtypes/lcmt_pa10_status.py"):
+            assert f"pa10drake/{module}" in names
         archive.extractall(site)
     script = (
         "import pa10drake, pa10drake.pa10 as m;"
