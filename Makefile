@@ -27,9 +27,11 @@ test: $(STAMP)
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
 	exit $$rc
 
-# Per-step cost beside Drake's differential IK (benchmarks/step_cost.py).
+# Per-step cost beside Drake's differential IK, scaling, hardware real time.
 bench: $(STAMP)
 	$(PY) benchmarks/step_cost.py
+	$(PY) benchmarks/scaling.py
+	$(PY) benchmarks/hardware_realtime.py
 
 # 10,000 random closed-loop examples (about half an hour); prints the counts.
 soak: $(STAMP)

@@ -57,14 +57,15 @@ def ArmAnglesPort(arm):
 
 
 def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
-            arm=None, meshcat=None) -> RmrcSystems:
+            arm=None, meshcat=None, prefix: str = "") -> RmrcSystems:
     """Adds the RMRC figure to ``builder`` and wires it:
     move → frm_ctrl ← coord_trans ← pa10fk.frame; frm_ctrl.vel, pa10fk.jacob
     → tr_jacob → mixer.cartesian; j_jacob → mixer.joint; mixer → jinv → arm;
     arm.th2 → pa10fk. The base-in-world frame goes to coord_trans and
     tr_jacob, the tool to pa10fk, targets are in the world frame. With
     ``joint_input: sliders`` j_jacob is fed by Meshcat sliders (``slider``),
-    which needs ``meshcat``."""
+    which needs ``meshcat``. ``prefix`` goes before every system's name, so
+    several arms can share one builder (e.g. "arm1/", "arm2/")."""
     ValidateScenario(scenario)
     if scenario.joint_input == "sliders":
         if meshcat is None:
@@ -96,6 +97,10 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
         arm=add(arm if arm is not None else MakeArm(scenario)),
         joint_input=add(joint_source),
     )
+    if prefix:
+        for field in dataclasses.fields(systems):
+            system = getattr(systems, field.name)
+            system.set_name(prefix + system.get_name())
     connect = builder.Connect
     s = systems
     connect(s.move.GetOutputPort("frame"), s.frm_ctrl.GetInputPort("ref_frm"))

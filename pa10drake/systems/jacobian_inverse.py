@@ -6,6 +6,13 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from pa10drake.pa10 import NUM_JOINTS, VELOCITY_LIMITS
 
+try:
+    # numpy's LAPACK kernel behind np.linalg.eigh, without the wrapper's
+    # checks: about twice as fast on a 6×6 (the input is checked finite).
+    from numpy.linalg._umath_linalg import eigh_lo as _symmetric_eigen
+except ImportError:  # a numpy that moved it: the public function
+    _symmetric_eigen = np.linalg.eigh
+
 # Rows in radians are scaled by this length (mm per rad, frm_ctrl's k_pr) so
 # that 1 rad/s of hand or joint rotation weighs as much as 200 mm/s.
 DEFAULT_LENGTH_SCALE = 200.0
@@ -124,11 +131,11 @@ class JacobianInverse(LeafSystem):
         # Gram matrix (A Aᵀ = U Σ² Uᵀ, or AᵀA = V Σ² Vᵀ): the same singular
         # values and directions at a fraction of the cost on these sizes.
         if A.shape[0] <= self._n:
-            sigma_sq, U = np.linalg.eigh(A @ A.T)
+            sigma_sq, U = _symmetric_eigen(A @ A.T)
             gain = self._inverse_gain(sigma_sq)
             qdot = A.T @ (U @ (gain * (b @ U)))
         else:
-            sigma_sq, V = np.linalg.eigh(A.T @ A)
+            sigma_sq, V = _symmetric_eigen(A.T @ A)
             gain = self._inverse_gain(sigma_sq)
             qdot = V @ (gain * ((b @ A) @ V))
         ratio = (np.abs(qdot) * self._inverse_velocity_limits).max()
