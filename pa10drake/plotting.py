@@ -9,7 +9,8 @@ def PlotLog(log, filename, *, v_m=None, title="pa10drake run"):
     """Draws joint angles, joint speeds against their limits, hand position
     error and hand speed over time into ``filename`` (PNG or SVG).
 
-    ``log`` is a mapping with t, th, vel, frame, target, state."""
+    ``log`` is a mapping with t, th, vel, frame, target, state and, when
+    present, jinv's diagnostics (a fifth panel)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -26,7 +27,9 @@ def PlotLog(log, filename, *, v_m=None, title="pa10drake run"):
         hand_speed[1:] = np.linalg.norm(np.diff(frame[:, 9:], axis=0),
                                         axis=1) / np.diff(t)
 
-    fig, axes = plt.subplots(4, 1, figsize=(9, 11), sharex=True)
+    diagnostics = log["diagnostics"] if "diagnostics" in log else None
+    rows = 4 if diagnostics is None else 5
+    fig, axes = plt.subplots(rows, 1, figsize=(9, 2.75 * rows), sharex=True)
     ax = axes[0]
     for i, name in enumerate(JOINT_NAMES):
         ax.plot(t, np.rad2deg(th[:, i]) / np.rad2deg(POSITION_LIMITS[i]),
@@ -58,8 +61,24 @@ def PlotLog(log, filename, *, v_m=None, title="pa10drake run"):
     if v_m is not None:
         ax.axhline(v_m, color="r", ls="--", lw=0.8, label="v_m")
     ax.set_ylabel("hand speed (mm/s)")
-    ax.set_xlabel("time (s); green lines: arrivals")
     ax.legend(loc="upper right")
+    if diagnostics is not None:
+        from pa10drake.systems.jacobian_inverse import DIAGNOSTICS_NAMES
+        column = {name: i for i, name in enumerate(DIAGNOSTICS_NAMES)}
+        diagnostics = np.asarray(diagnostics)
+        ax = axes[4]
+        ax.semilogy(t, diagnostics[:, column["condition"]],
+                    label="condition number")
+        ax.semilogy(t, np.maximum(diagnostics[:, column["sigma_6"]], 1e-3),
+                    label="σ₆ (mm/rad)")
+        ax.set_ylabel("jinv")
+        scale = ax.twinx()
+        scale.plot(t, diagnostics[:, column["velocity_scale"]], "k--",
+                   lw=0.8, label="velocity scale")
+        scale.set_ylim(0, 1.05)
+        scale.set_ylabel("velocity scale")
+        ax.legend(loc="upper left")
+    axes[-1].set_xlabel("time (s); green lines: arrivals")
     fig.tight_layout()
     fig.savefig(filename, dpi=90)
     plt.close(fig)

@@ -18,7 +18,8 @@ from pa10drake.frames import frame_from_transform
 from pa10drake.pa10 import NUM_JOINTS, POSITION_LIMITS
 
 ARM_KINDS = ("kinematic", "dynamic", "hardware")
-JOINT_INPUTS = ("constant", "sliders")
+JOINT_INPUTS = ("constant", "sliders", "posture", "elbow")
+PRIORITIES = ("weighted", "strict")
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
 
 
@@ -50,6 +51,29 @@ class FrameControllerParams:
 class MixerWeights:
     cartesian: list[float] = field(default_factory=lambda: [1.0] * 6)
     joint: list[float] = field(default_factory=lambda: [0.0] * NUM_JOINTS)
+
+
+@dataclasses.dataclass
+class InverseParams:
+    """jinv: "weighted" mixing (the specification's) or "strict" priority
+    of the Cartesian rows over the joint rows."""
+    priority: str = "weighted"
+
+
+@dataclasses.dataclass
+class PostureParams:
+    """The posture task (joint_input: posture): joint centring."""
+    nominal_deg: list[float] = field(default_factory=lambda: [0.0] * 7)
+    gain: float = 1.0
+
+
+@dataclasses.dataclass
+class ElbowParams:
+    """The elbow-swivel task (joint_input: elbow): a sinusoidal swing of
+    the arm angle about its start value."""
+    amplitude_deg: float = 45.0
+    period: float = 8.0
+    gain: float = 2.0
 
 
 @dataclasses.dataclass
@@ -91,10 +115,14 @@ class Scenario:
         default_factory=FrameControllerParams)
     mixer: MixerWeights = field(default_factory=MixerWeights)
     # What feeds j_jacob (the mixer's joint task): "constant" joint
-    # velocities (rad/s, below) or Meshcat "sliders" (joint teleoperation).
+    # velocities (rad/s, below), Meshcat "sliders" (joint teleoperation),
+    # the "posture" task or the "elbow" swivel task.
     joint_input: str = "constant"
     joint_velocity: list[float] = field(
         default_factory=lambda: [0.0] * NUM_JOINTS)
+    jinv: InverseParams = field(default_factory=InverseParams)
+    posture: PostureParams = field(default_factory=PostureParams)
+    elbow: ElbowParams = field(default_factory=ElbowParams)
     waypoints: list[Pose] = field(default_factory=_default_waypoints)
     dwell_time: float = 0.5
     loop_waypoints: bool = False
@@ -151,6 +179,22 @@ def ValidateScenario(scenario: Scenario) -> Scenario:
     _check(scenario.joint_input in JOINT_INPUTS,
            f"joint_input must be one of {JOINT_INPUTS}, got "
            f"{scenario.joint_input!r}")
+    _check(scenario.jinv.priority in PRIORITIES,
+           f"jinv.priority must be one of {PRIORITIES}, got "
+           f"{scenario.jinv.priority!r}")
+    nominal = np.asarray(scenario.posture.nominal_deg, dtype=float)
+    _check(nominal.shape == (NUM_JOINTS,) and np.all(np.isfinite(nominal))
+           and np.all(np.abs(np.deg2rad(nominal)) <= POSITION_LIMITS),
+           f"posture.nominal_deg must be {NUM_JOINTS} angles within the "
+           f"limits, got {scenario.posture.nominal_deg}")
+    for name, value in (("posture.gain", scenario.posture.gain),
+                        ("elbow.period", scenario.elbow.period),
+                        ("elbow.gain", scenario.elbow.gain)):
+        _check(np.isfinite(value) and value > 0,
+               f"{name} must be > 0, got {value}")
+    _check(np.isfinite(scenario.elbow.amplitude_deg),
+           f"elbow.amplitude_deg must be finite, got "
+           f"{scenario.elbow.amplitude_deg}")
     for i, pose in enumerate(scenario.waypoints):
         _check_pose(pose, f"waypoints[{i}]")
     _check(np.isfinite(scenario.dwell_time) and scenario.dwell_time >= 0,

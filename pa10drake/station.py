@@ -10,8 +10,8 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from pa10drake.scenario import LoadScenario, Scenario, ValidateScenario
 from pa10drake.systems import (
     ArmSimulator, CoordinateTransform, ForwardKinematics, FrameController,
-    JacobianInverse, JacobianTransform, JointJacobian, Mixer, MoveCommand,
-    Pa10Display, Pa10Hardware, VelocitySliders)
+    ElbowSwivel, JacobianInverse, JacobianTransform, JointJacobian, Mixer,
+    MoveCommand, Pa10Display, Pa10Hardware, PostureTask, VelocitySliders)
 
 # Loggers MakeRmrcDiagram(log=True) adds: name → (system, output port).
 LOGGED_SIGNALS = {
@@ -20,6 +20,7 @@ LOGGED_SIGNALS = {
     "frame": ("coord_trans", "out"),
     "target": ("move", "frame"),
     "state": ("frm_ctrl", "state"),
+    "diagnostics": ("jinv", "diagnostics"),
 }
 
 
@@ -72,6 +73,15 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
             raise ValueError("scenario: joint_input 'sliders' needs Meshcat "
                              "(run without --no-meshcat)")
         joint_source = VelocitySliders(meshcat)
+    elif scenario.joint_input == "posture":
+        joint_source = PostureTask(
+            nominal=np.deg2rad(scenario.posture.nominal_deg),
+            gain=scenario.posture.gain)
+    elif scenario.joint_input == "elbow":
+        joint_source = ElbowSwivel(
+            center=ElbowSwivel.SwivelAngle(scenario.initial_positions()),
+            amplitude=np.deg2rad(scenario.elbow.amplitude_deg),
+            period=scenario.elbow.period, gain=scenario.elbow.gain)
     else:
         joint_source = ConstantVectorSource(
             np.asarray(scenario.joint_velocity, float))
@@ -92,7 +102,7 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
         tr_jacob=add(JacobianTransform(trans=X_WB)),
         mixer=add(Mixer(cartesian_weight=scenario.mixer.cartesian,
                         joint_weight=scenario.mixer.joint)),
-        jinv=add(JacobianInverse()),
+        jinv=add(JacobianInverse(priority=scenario.jinv.priority)),
         j_jacob=add(JointJacobian()),
         arm=add(arm if arm is not None else MakeArm(scenario)),
         joint_input=add(joint_source),
@@ -112,7 +122,14 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
     connect(s.pa10fk.GetOutputPort("jacob"), s.tr_jacob.GetInputPort("jacob"))
     connect(s.tr_jacob.GetOutputPort("y_jacob"),
             s.mixer.GetInputPort("cartesian"))
-    connect(s.joint_input.get_output_port(), s.j_jacob.GetInputPort("vel"))
+    if s.joint_input.HasInputPort("th"):  # a task of the arm's posture
+        connect(ArmAnglesPort(s.arm), s.joint_input.GetInputPort("th"))
+    # Tasks name their joint velocities "vel"; slider and the constant
+    # source have one output.
+    connect(s.joint_input.GetOutputPort("vel")
+            if s.joint_input.HasOutputPort("vel")
+            else s.joint_input.get_output_port(0),
+            s.j_jacob.GetInputPort("vel"))
     connect(s.j_jacob.GetOutputPort("y_jacob"), s.mixer.GetInputPort("joint"))
     connect(s.mixer.GetOutputPort("out"), s.jinv.GetInputPort("y_jacob"))
     connect(s.jinv.GetOutputPort("vel"), s.arm.GetInputPort("vel"))

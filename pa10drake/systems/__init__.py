@@ -4,6 +4,7 @@ from pa10drake.systems.arm_simulator import ArmSimulator
 from pa10drake.systems.coordinate_transform import CoordinateTransform
 from pa10drake.systems.display import Pa10Display
 from pa10drake.systems.display_markers import Pa10Markers
+from pa10drake.systems.elbow_swivel import ElbowSwivel
 from pa10drake.systems.forward_kinematics import ForwardKinematics
 from pa10drake.systems.hardware import Pa10Hardware
 from pa10drake.systems.hardware_command_sender import Pa10CommandSender
@@ -15,10 +16,11 @@ from pa10drake.systems.joint_integrator import JointIntegrator
 from pa10drake.systems.joint_jacobian import JointJacobian
 from pa10drake.systems.mixer import Mixer
 from pa10drake.systems.move_command import MoveCommand
+from pa10drake.systems.posture_task import PostureTask
 from pa10drake.systems.velocity_sliders import VelocitySliders
 
 __all__ = [
-    "ArmSimulator", "CoordinateTransform", "ForwardKinematics",
+    "ArmSimulator", "CoordinateTransform", "ElbowSwivel", "PostureTask", "ForwardKinematics",
     "FrameController", "JacobianInverse", "JacobianTransform",
     "JointIntegrator", "JointJacobian", "Mixer", "MoveCommand", "Pa10Display",
     "Pa10CommandSender", "Pa10Hardware", "Pa10Markers", "Pa10StatusReceiver",

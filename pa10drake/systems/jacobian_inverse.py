@@ -22,6 +22,23 @@ DEFAULT_SINGULAR_THRESHOLD = 20.0
 DEFAULT_MAX_DAMPING = 20.0
 
 
+# The diagnostics output: singular values σ_1 ≥ … ≥ σ_7 (zero-padded; of
+# the weighted, row-scaled matrix the solver inverts, the primary rows in
+# strict mode), then the condition number σ_max/σ_min, the manipulability
+# Π σ_i, the damping λ applied at the smallest singular value, the velocity
+# scale applied by the speed limits (1 when none), and 1 on a fault
+# (NaN/inf input; the output is then zero).
+DIAGNOSTICS_SIZE = NUM_JOINTS + 5
+_CONDITION, _MANIPULABILITY, _DAMPING, _SCALE, _FAULT = range(
+    NUM_JOINTS, NUM_JOINTS + 5)
+DIAGNOSTICS_NAMES = [f"sigma_{i + 1}" for i in range(NUM_JOINTS)] + [
+    "condition", "manipulability", "damping", "velocity_scale", "fault"]
+PRIORITIES = ("weighted", "strict")
+# Singular values below this fraction of the largest count as zero when the
+# primary task's row space is taken for the null-space projection.
+_RANK_TOLERANCE = 1e-12
+
+
 def default_row_scale(rows, length_scale=DEFAULT_LENGTH_SCALE):
     """The mixer layout's row units: the first three rows are hand
     translation (mm), every later row is in radians and is scaled."""
@@ -41,6 +58,7 @@ class JacobianInverse(LeafSystem):
         - y_jacob
         output_ports:
         - vel
+        - diagnostics
 
     ``y_jacob`` holds ``rows`` rows of [b_i, A_i] (A_i of n_size entries);
     ``vel`` (n_size, rad/s) minimises |S (A q̇ − b)| with S the row scale
@@ -59,14 +77,29 @@ class JacobianInverse(LeafSystem):
     The whole vector is then scaled down, its direction kept, until every
     joint is within its velocity limit. A sequence holding NaN or inf gives
     zero velocity.
+
+    ``priority="strict"`` solves the first ``primary_rows`` rows (the
+    Cartesian task) as above, then the remaining rows (joint, posture,
+    elbow tasks) by damped least squares within the null space of the
+    primary rows, so a secondary task never changes the hand's velocity.
+    The default ``"weighted"`` is the specification's weighted mixing.
+
+    ``diagnostics`` (12; see DIAGNOSTICS_NAMES): the singular values, the
+    condition number, the manipulability, the damping at the smallest
+    singular value, the velocity scale applied by the limits, and a fault
+    flag. It is computed only when evaluated.
     """
 
     def __init__(self, n_size=NUM_JOINTS, rows=13, m_max=100, *,
                  velocity_limits=None, row_scale=None,
                  singular_threshold=DEFAULT_SINGULAR_THRESHOLD,
-                 max_damping=DEFAULT_MAX_DAMPING):
+                 max_damping=DEFAULT_MAX_DAMPING, priority="weighted",
+                 primary_rows=6):
         super().__init__()
         self.set_name("jinv")
+        if priority not in PRIORITIES:
+            raise ValueError(f"jinv: priority must be one of {PRIORITIES}, "
+                             f"got {priority!r}")
         if int(n_size) != n_size or n_size < 1:
             raise ValueError(f"jinv: n_size must be an integer >= 1, got "
                              f"{n_size}")
@@ -102,53 +135,135 @@ class JacobianInverse(LeafSystem):
         self._row_scale = row_scale
         self._inverse_threshold_sq = 1.0 / float(singular_threshold) ** 2
         self._max_damping_sq = float(max_damping) ** 2
+        if priority == "strict" and not (
+                int(primary_rows) == primary_rows
+                and 1 <= primary_rows < self._rows):
+            raise ValueError(f"jinv: primary_rows must be an integer in [1, "
+                             f"rows={self._rows}), got {primary_rows}")
+        self._priority = priority
+        self._primary_rows = int(primary_rows)
         self._y_jacob = self.DeclareVectorInputPort(
             "y_jacob", self._rows * (self._n + 1))
+        input_ticket = {self.input_port_ticket(self._y_jacob.get_index())}
         self._vel = self.DeclareVectorOutputPort(
             "vel", self._n, self._calc_vel,
-            prerequisites_of_calc={
-                self.input_port_ticket(self._y_jacob.get_index())})
+            prerequisites_of_calc=input_ticket)
+        # Computed only when evaluated (a logger, a plot): no cost otherwise.
+        self._diagnostics = self.DeclareVectorOutputPort(
+            "diagnostics", DIAGNOSTICS_SIZE, self._calc_diagnostics,
+            prerequisites_of_calc=input_ticket)
 
     def velocity_limits(self) -> np.ndarray:
         return self._velocity_limits.copy()
 
+    def priority(self) -> str:
+        return self._priority
+
     def solve(self, sequence) -> np.ndarray:
         """Joint velocities for one flat sequence (the output's arithmetic)."""
+        return self._solve(sequence, with_diagnostics=False)
+
+    def diagnostics(self, sequence) -> np.ndarray:
+        """The ``diagnostics`` vector for one flat sequence."""
+        return self._solve(sequence, with_diagnostics=True)
+
+    def _solve(self, sequence, *, with_diagnostics):
         table = np.asarray(sequence, dtype=float).reshape(
             self._rows, self._n + 1)
         if not np.isfinite(table).all():
-            return np.zeros(self._n)
-        active = table.any(axis=1)
-        if not active.all():
-            if not active.any():
-                return np.zeros(self._n)
-            scaled = table[active] * self._row_scale[active, None]
+            return self._diagnostics_of_fault() if with_diagnostics else \
+                np.zeros(self._n)
+        scaled = table * self._row_scale[:, None]
+        if self._priority == "strict":
+            primary = _weighted_rows(scaled[:self._primary_rows])
+            secondary = _weighted_rows(scaled[self._primary_rows:])
         else:
-            scaled = table * self._row_scale[:, None]
-        b = scaled[:, 0]
-        A = scaled[:, 1:]
-        # The SVD A = U Σ Vᵀ through the eigen-decomposition of the smaller
-        # Gram matrix (A Aᵀ = U Σ² Uᵀ, or AᵀA = V Σ² Vᵀ): the same singular
-        # values and directions at a fraction of the cost on these sizes.
-        if A.shape[0] <= self._n:
-            sigma_sq, U = _symmetric_eigen(A @ A.T)
-            gain = self._inverse_gain(sigma_sq)
-            qdot = A.T @ (U @ (gain * (b @ U)))
+            primary = _weighted_rows(scaled)
+            secondary = None
+        if primary is None:
+            qdot, sigma_sq, damping_sq = (np.zeros(self._n), np.zeros(0),
+                                          np.zeros(0))
         else:
-            sigma_sq, V = _symmetric_eigen(A.T @ A)
-            gain = self._inverse_gain(sigma_sq)
-            qdot = V @ (gain * ((b @ A) @ V))
+            qdot, sigma_sq, damping_sq, V_r = self._damped_solve(
+                primary[:, 1:], primary[:, 0],
+                with_basis=secondary is not None)
+            if secondary is not None:
+                qdot = qdot + self._null_space_solve(secondary, qdot, V_r)
         ratio = (np.abs(qdot) * self._inverse_velocity_limits).max()
+        scale = 1.0
         if ratio > 1.0:
-            qdot /= ratio
-        return qdot
+            scale = 1.0 / ratio
+            qdot *= scale
+        if not with_diagnostics:
+            return qdot
+        return self._diagnostics_of(sigma_sq, damping_sq, scale)
 
-    def _inverse_gain(self, sigma_sq):
-        """1 / (σ² + λ²), λ² = λ_max² (1 − σ²/σ₀²) below σ₀, else 0."""
-        sigma_sq = np.maximum(sigma_sq, 0.0)
-        damping_sq = self._max_damping_sq * np.maximum(
+    def _damped_solve(self, A, b, *, with_basis=False):
+        """The damped least-squares solution of A q̇ = b, the squared
+        singular values and dampings (descending), and an orthonormal basis
+        (columns) of A's row space, for the null-space projection."""
+        if A.shape[0] <= self._n:
+            # A Aᵀ = U Σ² Uᵀ; q̇ = Aᵀ U diag(1/(σ² + λ²)) Uᵀ b = V Σ/(Σ²+λ²) Uᵀ b.
+            sigma_sq, U = _symmetric_eigen(A @ A.T)
+            sigma_sq = np.maximum(sigma_sq, 0.0)
+            damping_sq = self._damping_sq(sigma_sq)
+            qdot = A.T @ (U @ ((b @ U) / (sigma_sq + damping_sq)))
+            if not with_basis:
+                return qdot, sigma_sq[::-1], damping_sq[::-1], None
+            keep = sigma_sq > _RANK_TOLERANCE * max(sigma_sq.max(), 1.0)
+            V_r = (A.T @ U[:, keep]) / np.sqrt(sigma_sq[keep])
+        else:
+            # AᵀA = V Σ² Vᵀ; q̇ = V diag(1/(σ² + λ²)) Vᵀ Aᵀ b.
+            sigma_sq, V = _symmetric_eigen(A.T @ A)
+            sigma_sq = np.maximum(sigma_sq, 0.0)
+            damping_sq = self._damping_sq(sigma_sq)
+            qdot = V @ (((b @ A) @ V) / (sigma_sq + damping_sq))
+            keep = sigma_sq > _RANK_TOLERANCE * max(sigma_sq.max(), 1.0)
+            V_r = V[:, keep]
+        return qdot, sigma_sq[::-1], damping_sq[::-1], V_r
+
+    def _null_space_solve(self, secondary, qdot_primary, V_r):
+        """The secondary rows solved, damped, within the primary task's null
+        space N = I − V_r V_rᵀ, after what the primary motion already does."""
+        A2 = secondary[:, 1:]
+        residual = secondary[:, 0] - A2 @ qdot_primary
+        A2N = A2 - (A2 @ V_r) @ V_r.T
+        z, _, _, _ = self._damped_solve(A2N, residual)
+        return z - V_r @ (V_r.T @ z)
+
+    def _damping_sq(self, sigma_sq):
+        """λ² = λ_max² (1 − σ²/σ₀²) below σ₀, else 0."""
+        return self._max_damping_sq * np.maximum(
             0.0, 1.0 - sigma_sq * self._inverse_threshold_sq)
-        return 1.0 / (sigma_sq + damping_sq)
+
+    def _diagnostics_of(self, sigma_sq, damping_sq, scale):
+        out = np.zeros(DIAGNOSTICS_SIZE)
+        sigma = np.sqrt(sigma_sq[:self._n])
+        out[:sigma.size] = sigma
+        if sigma.size:
+            out[_CONDITION] = (sigma[0] / sigma[-1] if sigma[-1] > 0
+                               else np.inf)
+            out[_MANIPULABILITY] = np.prod(sigma)
+            out[_DAMPING] = np.sqrt(damping_sq[sigma.size - 1])
+        out[_SCALE] = scale
+        return out
+
+    def _diagnostics_of_fault(self):
+        out = np.zeros(DIAGNOSTICS_SIZE)
+        out[_SCALE] = 0.0
+        out[_FAULT] = 1.0
+        return out
 
     def _calc_vel(self, context, output):
         output.SetFromVector(self.solve(self._y_jacob.Eval(context)))
+
+    def _calc_diagnostics(self, context, output):
+        output.SetFromVector(self.diagnostics(self._y_jacob.Eval(context)))
+
+
+def _weighted_rows(table):
+    """The rows that carry weight (not all zero), or None."""
+    active = table.any(axis=1)
+    if active.all():
+        return table
+    return table[active] if active.any() else None
