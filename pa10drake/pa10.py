@@ -22,6 +22,11 @@ POSITION_LIMITS = np.deg2rad([177.0, 94.0, 174.0, 137.0, 255.0, 165.0, 255.0])
 # Maximum joint speeds (rad/s).
 VELOCITY_LIMITS = np.array([1.0, 1.0, 1.0, 2.0, 2 * np.pi, 2 * np.pi, 2 * np.pi])
 
+# Acceleration limits (rad/s^2) of commanded velocities: our choice, about
+# what the PA10's servo amplifiers deliver without saturating (not vendor
+# data). The driver and the simulator's dynamic mode both use them.
+ACCELERATION_LIMITS = np.array([5.0, 5.0, 8.0, 8.0, 20.0, 20.0, 20.0])
+
 # Vendor link lengths (mm).
 SHOULDER_HEIGHT_MM = 317.0
 UPPER_ARM_MM = 450.0
@@ -30,6 +35,20 @@ WRIST_MM = 80.0
 
 FLANGE_FRAME_NAME = "flange"
 BASE_FRAME_NAME = "base"
+
+
+def stopping_speed(distance, acceleration, period):
+    """The fastest velocity (per joint) from which a joint commanded at it
+    this step, then slower by ``acceleration · period`` every step until
+    zero, travels at most ``distance``.
+
+    In units of a·dt for speed and a·dt² for distance D, the steps x, x − 1,
+    …, x − n (n = floor x) cover (n + 1) x − n (n + 1) / 2 = D.
+    """
+    speed_step = acceleration * period
+    D = np.maximum(distance, 0.0) / (speed_step * period)
+    n = np.floor(np.sqrt(0.25 + 2.0 * D) - 0.5)
+    return speed_step * (D + 0.5 * n * (n + 1)) / (n + 1)
 
 
 def ModelDirectory() -> Path:

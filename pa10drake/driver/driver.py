@@ -15,7 +15,8 @@ import numpy as np
 
 from pa10drake.driver.backend import Pa10Backend
 from pa10drake.lcmtypes import lcmt_pa10_command, lcmt_pa10_status
-from pa10drake.pa10 import JOINT_NAMES, NUM_JOINTS
+from pa10drake.pa10 import (
+    ACCELERATION_LIMITS, JOINT_NAMES, NUM_JOINTS, stopping_speed)
 
 COMMAND_CHANNEL = "PA10_COMMAND"
 STATUS_CHANNEL = "PA10_STATUS"
@@ -23,10 +24,6 @@ STATUS_CHANNEL = "PA10_STATUS"
 DEFAULT_RATE = 1000.0
 DEFAULT_TIMEOUT = 0.050
 
-# Acceleration limits (rad/s^2) of every velocity sent to the arm: our
-# choice, about what the PA10's servo amplifiers deliver without saturating
-# (the simulator's dynamic mode uses the same).
-ACCELERATION_LIMITS = np.array([5.0, 5.0, 8.0, 8.0, 20.0, 20.0, 20.0])
 # The driver brakes to stop this far (rad) inside each software limit, so a
 # tick that runs late near the limit does not carry the arm into the
 # servo's own limit stop.
@@ -40,20 +37,6 @@ ZERO_START_SPEED = 1e-9
 _ROOM_RESOLUTION = 1e-9
 
 Status = lcmt_pa10_status
-
-
-def stopping_speed(distance, acceleration, period):
-    """The fastest velocity (per joint) from which a joint commanded at it
-    this tick, then slower by ``acceleration · period`` every tick until
-    zero, travels at most ``distance``.
-
-    In units of a·dt for speed and a·dt² for distance D, the steps x, x − 1,
-    …, x − n (n = floor x) cover (n + 1) x − n (n + 1) / 2 = D.
-    """
-    speed_step = acceleration * period
-    D = np.maximum(distance, 0.0) / (speed_step * period)
-    n = np.floor(np.sqrt(0.25 + 2.0 * D) - 0.5)
-    return speed_step * (D + 0.5 * n * (n + 1)) / (n + 1)
 
 
 def _limit_bits(mask, shift):

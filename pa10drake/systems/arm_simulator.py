@@ -8,7 +8,8 @@ from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer
 
 from pa10drake.pa10 import (
-    JOINT_NAMES, NUM_JOINTS, POSITION_LIMITS, VELOCITY_LIMITS, AddPa10,
+    ACCELERATION_LIMITS, JOINT_NAMES, NUM_JOINTS, POSITION_LIMITS,
+    VELOCITY_LIMITS, AddPa10,
     MakePa10Plant)
 from pa10drake.systems.joint_integrator import JointIntegrator
 
@@ -19,9 +20,6 @@ MODES = ("kinematic", "dynamic")
 SERVO_BANDWIDTH = 2 * np.pi * 8.0
 DYNAMIC_SPEED_MARGIN = 0.9
 DYNAMIC_POSITION_MARGIN = np.deg2rad(0.5)
-# Command acceleration limits (rad/s^2) in dynamic mode: our choice, about
-# what the PA10's servo amplifiers deliver without saturating.
-DYNAMIC_ACCELERATION_LIMITS = np.array([5.0, 5.0, 8.0, 8.0, 20.0, 20.0, 20.0])
 
 
 class ArmSimulator(Diagram):
@@ -72,7 +70,7 @@ class ArmSimulator(Diagram):
                 initial_positions=initial_positions, period=time_step,
                 position_limits=POSITION_LIMITS - DYNAMIC_POSITION_MARGIN,
                 velocity_limits=DYNAMIC_SPEED_MARGIN * VELOCITY_LIMITS,
-                acceleration_limits=DYNAMIC_ACCELERATION_LIMITS))
+                acceleration_limits=ACCELERATION_LIMITS))
             builder.ExportInput(integrator.GetInputPort("vel"), "vel")
             plant = builder.AddSystem(_make_servoed_plant(
                 time_step, integrator.checked_positions(

@@ -5,7 +5,8 @@ import numpy as np
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from pa10drake.pa10 import NUM_JOINTS, POSITION_LIMITS, VELOCITY_LIMITS
+from pa10drake.pa10 import (
+    NUM_JOINTS, POSITION_LIMITS, VELOCITY_LIMITS, stopping_speed)
 
 
 class JointIntegrator(LeafSystem):
@@ -94,8 +95,10 @@ class JointIntegrator(LeafSystem):
             v = np.minimum(np.maximum(v, v_prev - dv), v_prev + dv)
             # Brake so the joint stops at the limit, decelerating by at most
             # a·dt per step.
-            v = np.minimum(v, self._stop_speed(self._q_max - q))
-            v = np.maximum(v, -self._stop_speed(self._q_max + q))
+            v = np.minimum(v, stopping_speed(self._q_max - q, self._a_max,
+                                             dt))
+            v = np.maximum(v, -stopping_speed(self._q_max + q, self._a_max,
+                                              dt))
         # A start outside narrowed limits may stay, but never move outward.
         q_next = np.minimum(np.maximum(q + dt * v, np.minimum(self._q_min, q)),
                             np.maximum(self._q_max, q))
@@ -103,15 +106,6 @@ class JointIntegrator(LeafSystem):
             .get_mutable_value()
         x_next[NUM_JOINTS:] = (q_next - q) * (1.0 / dt)
         x_next[:NUM_JOINTS] = q_next
-
-    def _stop_speed(self, distance):
-        """The fastest speed from which steps of x, x − 1, …, x − n (in units
-        of a·dt, n = floor x) cover exactly ``distance``: with D the distance
-        in units of a·dt², D = (n + 1) x − n (n + 1) / 2."""
-        a_dt = self._a_max * self._period
-        D = np.maximum(distance, 0.0) / (a_dt * self._period)
-        n = np.floor(np.sqrt(0.25 + 2.0 * D) - 0.5)
-        return a_dt * (D + 0.5 * n * (n + 1)) / (n + 1)
 
     def _calc_position(self, context, output):
         output.SetFromVector(
