@@ -37,6 +37,23 @@ FLANGE_FRAME_NAME = "flange"
 BASE_FRAME_NAME = "base"
 
 
+def CheckedJointAngles(q, *, what: str, limits=POSITION_LIMITS) -> np.ndarray:
+    """``q`` as 7 finite angles (rad) within ``limits``, or ValueError
+    naming ``what``, the joint and its limit."""
+    q = np.asarray(q, dtype=float).reshape(-1)
+    if q.size != NUM_JOINTS or not np.isfinite(q).all():
+        raise ValueError(f"{what}: initial positions must be {NUM_JOINTS} "
+                         f"finite angles (rad), got {q}")
+    outside = np.flatnonzero(np.abs(q) > limits)
+    if outside.size:
+        i = outside[0]
+        raise ValueError(
+            f"{what}: initial position of {JOINT_NAMES[i]} (joint {i}) "
+            f"{np.rad2deg(q[i]):.2f} deg is outside its software limit "
+            f"±{np.rad2deg(limits[i]):.2f} deg")
+    return q
+
+
 def stopping_speed(distance, acceleration, period):
     """The fastest velocity (per joint) from which a joint commanded at it
     this step, then slower by ``acceleration · period`` every step until

@@ -6,7 +6,8 @@ import numpy as np
 
 from pa10drake.driver.backend import BackendFault, JointReading, Pa10Backend
 from pa10drake.pa10 import (
-    JOINT_NAMES, NUM_JOINTS, POSITION_LIMITS, VELOCITY_LIMITS)
+    JOINT_NAMES, NUM_JOINTS, POSITION_LIMITS, VELOCITY_LIMITS,
+    CheckedJointAngles)
 
 # The servo's velocity tracking time constant (s): our choice, a stiff
 # velocity loop of about 10 Hz bandwidth.
@@ -55,19 +56,9 @@ class EmulatedPa10(Pa10Backend):
         self._tau = float(time_constant)
         self._q_max = np.array(position_limits, dtype=float)
         self._v_max = np.array(velocity_limits, dtype=float)
-        q0 = (np.zeros(NUM_JOINTS) if initial_positions is None
-              else np.asarray(initial_positions, dtype=float).reshape(-1))
-        if q0.size != NUM_JOINTS or not np.isfinite(q0).all():
-            raise ValueError(f"emulator: initial positions must be "
-                             f"{NUM_JOINTS} finite angles (rad), got {q0}")
-        outside = np.flatnonzero(np.abs(q0) > self._q_max)
-        if outside.size:
-            i = outside[0]
-            raise ValueError(
-                f"emulator: initial position of {JOINT_NAMES[i]} "
-                f"({np.rad2deg(q0[i]):.2f} deg) is outside its software "
-                f"limit ±{np.rad2deg(self._q_max[i]):.2f} deg")
-        self._q = q0
+        self._q = CheckedJointAngles(
+            np.zeros(NUM_JOINTS) if initial_positions is None
+            else initial_positions, what="emulator", limits=self._q_max)
         self._v = np.zeros(NUM_JOINTS)
         self._u = np.zeros(NUM_JOINTS)
         self._time = clock()

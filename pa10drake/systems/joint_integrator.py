@@ -6,7 +6,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from pa10drake.pa10 import (
-    NUM_JOINTS, POSITION_LIMITS, VELOCITY_LIMITS, stopping_speed)
+    NUM_JOINTS, POSITION_LIMITS, VELOCITY_LIMITS, CheckedJointAngles,
+    stopping_speed)
 
 
 class JointIntegrator(LeafSystem):
@@ -64,17 +65,8 @@ class JointIntegrator(LeafSystem):
 
     def checked_positions(self, q) -> np.ndarray:
         """``q`` as 7 angles, or ValueError naming what is wrong."""
-        q = np.asarray(q, dtype=float).reshape(-1)
-        if q.size != NUM_JOINTS or not np.all(np.isfinite(q)):
-            raise ValueError(f"vel_7dof: initial positions must be "
-                             f"{NUM_JOINTS} finite angles (rad), got {q}")
-        outside = np.flatnonzero(np.abs(q) > self._start_limits)
-        if outside.size:
-            i = outside[0]
-            raise ValueError(
-                f"vel_7dof: initial position of joint {i} ({q[i]:.4f} rad) "
-                f"is outside its software limit ±{self._start_limits[i]:.4f}")
-        return q
+        return CheckedJointAngles(q, what="vel_7dof",
+                                  limits=self._start_limits)
 
     def set_positions(self, context, q):
         """Sets the joint angles (and zero velocity) in ``context``."""
