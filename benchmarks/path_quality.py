@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Path quality of pa10drake beside Drake's DifferentialInverseKinematicsIntegrator.
+"""Path quality: pa10drake beside Drake's differential IK integrator.
 
 A fixed suite of targets and paths (straight lines, a square, large
 reorientations, passes near singularities, targets at the limits) is run
@@ -29,28 +29,52 @@ the next corner when DiffIK's hand is within frm_ctrl's arrival rule
 (combined error ≤ 1 mm, i.e. within 1 mm and 0.005 rad), the same rule by
 which pa10drake's move advances; there is no per-corner timeout in either.
 
+The suite (start posture 0 30 0 90 0 60 0 deg unless named; positions in
+the base frame, the flange there at 641 0 387 mm pointing down):
+  3 straight lines of 300, 292 and 392 mm at fixed orientation;
+  a square of side 200 mm in the y-z plane (corners in sequence, back to
+  the start);
+  rotations of 90° and 150° about world x, position fixed;
+  two wrist passes through W1 = 0: from the start posture (W1 60° → −45°;
+  at W1 = 0 the 7-joint Jacobian is still well conditioned), and at S2 = 0
+  (W1 40° → −40°: with S1 ∥ S3 and E2 ∥ W2 the arm is nearly singular);
+  from q = 0 (straight up, singular) to 300 0 1200 mm;
+  from S1 = 170° to the flange pose of S1 = 190°: the pose needs S1 past
+  its 177° limit along the obvious path, but the redundancy (S3, E2, W2)
+  can reach it within the limits;
+  a pose that needs E1 = 145° (limit 137°: the wrist too close to the
+  shoulder; unreachable, no redundancy helps);
+  a target 3 m away (unreachable).
+
 Metrics per case and solver:
   t reach    first time within 1 mm and 0.01 rad of the (last) target, or
              "—" if never within the time budget (15 s; 30 s for the square);
   dev        max distance (mm) of the hand from the straight segment
-             start→target (for the square: from the edge being traced);
+             start→target (for the square: from the edge being traced; each
+             edge starts where the last corner was judged reached, up to
+             1 mm away from it, so about 1 mm is the floor there);
   q̇/lim      peak joint speed as a fraction of its limit, max over joints
              of |Δq_i/Δt| / limit_i;
   lim hits   steps with any joint within 1e-6 rad of its software limit;
   fail       "not reached", "NaN" or "limit exceeded" (beyond a position
              limit by 1e-9 rad or a speed limit by 1e-6 relative).
-A second table gives where each run ended (final errors), the smallest
-|W1| along the way and the smallest singular value of the 6×7 Jacobian
-(angular rows times k_pr = 200 mm/rad, so in mm/rad). The summary line
-counts cases reached and failures for each solver; two cases (S1 past its
-limit, 3 m away) are not reachable by design, so "not reached" is the
-expected outcome there.
+A second table gives where each run ended (final errors), the peak hand
+speed (mm/s; the reference is capped at v_m = 200), the joint speed over
+the last 0.1 s (at rest or still creeping), the smallest |W1| and the
+smallest singular value of the 6×7 Jacobian along the way (angular rows
+times k_pr = 200 mm/rad, so mm/rad; jinv damps below 20), and DiffIK's
+logged status changes ("stuck", "no solution"). The summary line counts
+cases reached and failures for each solver; two targets (E1 145°, 3 m) are
+unreachable by design, so "not reached" is the expected outcome there.
+
+Runs in about a minute on two cores (budgets scale with --budget-scale).
 """
 
 import argparse
 import dataclasses
 import logging
 import math
+import re
 import time
 
 import numpy as np
@@ -68,7 +92,8 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from pa10drake.frames import frame_from_transform
 from pa10drake.pa10 import (
-    FLANGE_FRAME_NAME, POSITION_LIMITS, VELOCITY_LIMITS, MakePa10Plant)
+    FLANGE_FRAME_NAME, JOINT_NAMES, POSITION_LIMITS, VELOCITY_LIMITS,
+    MakePa10Plant)
 from pa10drake.scenario import LoadScenario, Pose
 from pa10drake.station import AddRmrc
 
@@ -136,12 +161,16 @@ def suite() -> list[Case]:
                                              angle_deg=90)]),
         Case("rotate 150° about x", s, [moved(X0, axis=(1, 0, 0),
                                               angle_deg=150)]),
-        Case("wrist through W1 = 0", s,
+        Case("wrist W1 60° → −45°", s,
              [fk(np.deg2rad([0, 30, 0, 90, 0, -45, 0]))]),
+        Case("wrist W1 40° → −40° at S2 = 0", [0, 0, 0, 90, 0, 40, 0],
+             [fk(np.deg2rad([0, 0, 0, 90, 0, -40, 0]))]),
         Case("from q = 0, lateral", q_up,
              [RigidTransform(np.array([0.3, 0.0, 1.2]))]),
-        Case("S1 past limit (190°)", q_near_limit,
-             [fk(np.deg2rad([190, 30, 0, 90, 0, 60, 0]))], reachable=False),
+        Case("S1 170° → 190° pose", q_near_limit,
+             [fk(np.deg2rad([190, 30, 0, 90, 0, 60, 0]))]),
+        Case("needs E1 145° (limit 137°)", s,
+             [fk(np.deg2rad([0, 45, 0, 145, 0, -10, 0]))], reachable=False),
         Case("3 m away", s, [RigidTransform(
             RotationMatrix.MakeYRotation(np.pi / 2), [3.0, 0.0, 0.8])],
              reachable=False),
@@ -361,12 +390,20 @@ def metrics(case: Case, run):
         failure.append("not reached")
     if not finite.all():
         failure.append("NaN")
-    if (np.any(np.abs(q[finite]) > POSITION_LIMITS + 1e-9)
-            or np.nanmax(speed_fraction, initial=0.0) > 1.0 + 1e-6):
-        failure.append("limit exceeded")
+    excess = np.abs(q[finite]) - POSITION_LIMITS
+    if excess.size and excess.max() > 1e-9:
+        joint = JOINT_NAMES[int(np.argmax(excess.max(axis=0)))]
+        failure.append(f"limit exceeded ({joint} by {excess.max():.1e} rad)")
+    worst = np.nanmax(speed_fraction, initial=0.0)
+    if worst > 1.0 + 1e-6:
+        joint = JOINT_NAMES[int(np.nanargmax(np.nanmax(speed_fraction,
+                                                       axis=0)))]
+        failure.append(f"limit exceeded ({joint} speed {worst:.4f}×)")
     last = np.flatnonzero(finite)[-1]
     sampled = q[finite][::20]
+    hand_speed = np.linalg.norm(np.diff(p, axis=0), axis=1) / np.diff(t)
     return {
+        "hand_speed": np.nanmax(hand_speed, initial=0.0),
         "t_reach": t_reach, "deviation": deviation, "peak": peak,
         "hits": hits, "failure": ", ".join(failure),
         "final_mm": position_error[last],
@@ -377,6 +414,30 @@ def metrics(case: Case, run):
                         if len(speed_fraction) >= 100 else float("nan")),
         "messages": extra.get("messages", []),
     }
+
+
+def status_summary(messages):
+    """DiffIK's logged status changes as intervals: "stuck 0.00–2.10 s"."""
+    parts, current, since = [], None, None
+    for message in messages:
+        match = re.search(r'status:"([^"]+)" at time ([0-9.e+-]+?)\.?$',
+                          message)
+        again = re.search(r"finding solutions again at time ([0-9.e+-]+?)"
+                          r"\.?$", message)
+        if match:
+            if current is not None:
+                parts.append(f"{current} {since:.2f}–{float(match[2]):.2f} s")
+            current, since = match[1], float(match[2])
+        elif again and current is not None:
+            parts.append(f"{current} {since:.2f}–{float(again[1]):.2f} s")
+            current = None
+        else:
+            parts.append(message.replace("|", "/")[:60])
+    if current is not None:
+        parts.append(f"{current} from {since:.2f} s")
+    if len(parts) > 3:
+        parts = [parts[0], f"{len(parts) - 2} more changes", parts[-1]]
+    return "; ".join(parts) or "—"
 
 
 # ------------------------------------------------------------------ report
@@ -431,27 +492,27 @@ def main():
         m, n = row[a], row[b]
         rows.append([case.name, fmt_time(m["t_reach"]), fmt_time(n["t_reach"]),
                      f"{m['deviation']:.2f}", f"{n['deviation']:.2f}",
-                     f"{m['peak']:.2f}", f"{n['peak']:.2f}",
+                     f"{m['peak']:.3f}", f"{n['peak']:.3f}",
                      str(m["hits"]), str(n["hits"]),
                      m["failure"] or "—", n["failure"] or "—"])
     print(table(header, rows))
     print()
     header = ["case", f"final err {a}", f"final err {b}",
+              f"hand peak mm/s {a}", f"hand peak mm/s {b}",
               f"q̇/lim last 0.1 s {a}", f"q̇/lim last 0.1 s {b}",
               f"min abs(W1) {a}", f"min abs(W1) {b}",
-              f"min σ mm/rad {a}", f"min σ mm/rad {b}", f"DiffIK log"]
+              f"min σ mm/rad {a}", f"min σ mm/rad {b}", "DiffIK status log"]
     rows = []
     for case, row in results:
         m, n = row[a], row[b]
-        messages = n["messages"]
-        note = "—" if not messages else (
-            f"{len(messages)}×: " + messages[0].replace("|", "/")[:60])
         rows.append([case.name,
                      f"{m['final_mm']:.2f} mm, {m['final_deg']:.2f}°",
                      f"{n['final_mm']:.2f} mm, {n['final_deg']:.2f}°",
-                     f"{m['final_speed']:.3f}", f"{n['final_speed']:.3f}",
+                     f"{m['hand_speed']:.0f}", f"{n['hand_speed']:.0f}",
+                     f"{m['final_speed']:.4f}", f"{n['final_speed']:.4f}",
                      f"{m['min_w1_deg']:.1f}°", f"{n['min_w1_deg']:.1f}°",
-                     f"{m['min_sigma']:.1f}", f"{n['min_sigma']:.1f}", note])
+                     f"{m['min_sigma']:.1f}", f"{n['min_sigma']:.1f}",
+                     status_summary(n["messages"])])
     print(table(header, rows))
     print()
     by_design = sum(not c.reachable for c, _ in results)
@@ -463,7 +524,8 @@ def main():
               f"failures {len(failed)} ({expected} of them on the "
               f"{by_design} targets unreachable by design); "
               f"wall {wall[name]:.1f} s for {steps} steps "
-              f"({wall[name] / steps * 1e6:.0f} µs/step incl. logging)")
+              f"({wall[name] / steps * 1e6:.0f} µs/step: build, simulate, "
+              f"logs and their evaluation)")
 
 
 if __name__ == "__main__":
