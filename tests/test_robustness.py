@@ -278,3 +278,32 @@ def test_default_tour_looped_for_an_hour_does_not_drift():
     assert max(errors) <= scenario.frm_ctrl.tolerance
     assert spread <= 2 * scenario.frm_ctrl.tolerance
     assert within_limits(th)
+
+
+def test_posture_task_stops_the_null_space_drift():
+    # The looped tour for ten minutes, with and without the posture task
+    # (strict priority, nominal = the start posture).
+    drifts = {}
+    for posture in (False, True):
+        scenario = LoadScenario()
+        scenario.loop_waypoints = True
+        scenario.time_step = 0.01
+        if posture:
+            scenario.joint_input = "posture"
+            scenario.jinv.priority = "strict"
+            scenario.mixer.joint = [1.0] * 7
+            scenario.posture.nominal_deg = list(
+                scenario.initial_joint_angles_deg)
+            scenario.posture.gain = 0.5
+        t, th, vel, state, frame = run(scenario, 600.0)
+        arrivals = np.flatnonzero(np.diff(state) > 0.5) + 1
+        n = len(scenario.waypoints)
+        loops = len(arrivals) // n
+        assert loops >= 15
+        drifts[posture] = np.rad2deg(np.abs(
+            th[:, arrivals[(loops - 1) * n:loops * n]]
+            - th[:, arrivals[:n]]).max())
+    print(f"posture drift over ten minutes: {drifts[False]:.1f} deg without "
+          f"the posture task, {drifts[True]:.4f} deg with it")
+    assert drifts[False] > 10.0
+    assert drifts[True] < 0.5
