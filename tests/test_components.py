@@ -786,7 +786,8 @@ def test_jinv_zero_rows_are_ignored(fk, q_deg):
     full = jinv_eval(thirteen, thirteen.CreateDefaultContext(),
                      mixer_layout(b, J))
     alone = jinv_eval(six, six.CreateDefaultContext(), pack_sequence(b, J))
-    np.testing.assert_allclose(full, alone, rtol=1e-12, atol=1e-14)
+    # The same solution (through AᵀA rather than A Aᵀ: roundoff apart).
+    np.testing.assert_allclose(full, alone, rtol=1e-10, atol=1e-12)
     assert np.any(alone != 0)
 
 

@@ -73,7 +73,7 @@ class JacobianInverse(LeafSystem):
     redundancy through a direction of singular value about length_scale · w:
     from w = σ₀ / length_scale (0.1 by default) it is solved exactly, below
     that it is damped like a near-singular direction. Rows that are all
-    zero (weight 0, or an unconnected mixer input) are left out of the SVD.
+    zero (weight 0, or an unconnected mixer input) change nothing.
     The whole vector is then scaled down, its direction kept, until every
     joint is within its velocity limit. A sequence holding NaN or inf gives
     zero velocity.
@@ -177,8 +177,14 @@ class JacobianInverse(LeafSystem):
         if self._priority == "strict":
             primary = _weighted_rows(scaled[:self._primary_rows])
             secondary = _weighted_rows(scaled[self._primary_rows:])
-        else:
+        elif with_diagnostics:
+            # The singular values of the rows that carry weight.
             primary = _weighted_rows(scaled)
+            secondary = None
+        else:
+            # All-zero rows add nothing to AᵀA nor to Aᵀb: the same solution
+            # without sorting them out.
+            primary = scaled
             secondary = None
         if primary is None:
             qdot, sigma_sq, damping_sq = (np.zeros(self._n), np.zeros(0),
