@@ -198,12 +198,9 @@ def _sim(args) -> int:
 
 
 def _hw(args) -> int:
-    from pa10drake.scenario import LoadScenario
-    scenario = _load_scenario(args) if args.scenario else LoadScenario()
-    if args.scenario is None and args.duration is not None:
-        scenario.duration = args.duration
-    if scenario.arm.kind != "hardware":
-        scenario.arm.kind = "hardware"
+    scenario = _load_scenario(args)
+    # Any scenario runs on the hardware path here (its arm becomes pa10vel).
+    scenario.arm.kind = "hardware"
     if args.lcm_url is not None:
         scenario.arm.lcm_url = args.lcm_url
     return _execute(args, scenario, command="hw")
