@@ -52,3 +52,19 @@ def test_sim_refuses_a_bad_scenario(tmp_path):
     result = run("sim", str(bad), "--no-meshcat")
     assert result.returncode == 2
     assert "frm_ctrl.k_pv" in result.stderr
+
+
+def test_hw_without_a_driver_says_so(tmp_path):
+    scenario = tmp_path / "hw.yaml"
+    scenario.write_text(
+        'arm: {kind: hardware, lcm_url: "memq://", wait_timeout: 0.5}\n')
+    result = run("hw", str(scenario), "--no-meshcat", "--duration", "1")
+    assert result.returncode == 2
+    assert "no status from the PA10 driver" in result.stderr
+    assert "pa10drake driver --emulate" in result.stderr
+
+
+def test_sim_refuses_a_hardware_scenario():
+    result = run("sim", "diagrams/hardware.yaml", "--no-meshcat")
+    assert result.returncode == 2
+    assert "pa10drake hw" in result.stderr
