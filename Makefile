@@ -33,9 +33,13 @@ bench: $(STAMP)
 	$(PY) benchmarks/scaling.py
 	$(PY) benchmarks/hardware_realtime.py
 
-# 10,000 random closed-loop examples (about half an hour); prints the counts.
+# 10,000 random closed-loop examples, ten processes of 1,000 (pydrake's
+# Python systems are never freed); each prints its counts.
 soak: $(STAMP)
-	PA10_SOAK=1 $(PY) -m pytest -q -s tests/test_robustness.py -k closed_loop
+	for seed in 1 2 3 4 5 6 7 8 9 10; do \
+	  PA10_SOAK=1000 PA10_SOAK_SEED=$$seed $(PY) -m pytest -q -s \
+	    tests/test_robustness.py -k closed_loop || exit 1; \
+	done
 
 clean:
 	rm -rf $(VENV) $(OUT) build *.egg-info

@@ -167,6 +167,9 @@ def test_live_page_renders_the_arm_in_chromium(tmp_path):
     try:
         line = process.stdout.readline()
         url = re.search(r"Meshcat: (http://\S+)", line).group(1)
+        # A user opens the page once the run is under way: the browser must
+        # get the whole scene then, not only what is sent after it joined.
+        time.sleep(4.0)
         shot = screenshot(url, tmp_path / "live.png", live=True)
     finally:
         process.kill()

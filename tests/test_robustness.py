@@ -5,7 +5,7 @@ import os
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings, strategies as st
+from hypothesis import HealthCheck, given, seed, settings, strategies as st
 
 from pydrake.systems.analysis import Simulator
 
@@ -15,9 +15,13 @@ from pa10drake.scenario import LoadScenario, Pose
 from pa10drake.station import MakeRmrcDiagram
 from pa10drake.systems import ForwardKinematics, FrameController, JacobianInverse
 
-# CI runs a fixed, derandomized sample; `make soak` sets PA10_SOAK=1 for
-# 10,000 closed-loop examples.
-SOAK = os.environ.get("PA10_SOAK") == "1"
+# CI runs a fixed, derandomized sample. `make soak` runs 10,000 closed-loop
+# examples as ten processes of PA10_SOAK=1000 with seeds PA10_SOAK_SEED:
+# pydrake's Python systems are never freed (about 1.7 MB per diagram), so
+# one process for all of them would need some 17 GB.
+SOAK_EXAMPLES = int(os.environ.get("PA10_SOAK", "0"))
+SOAK = SOAK_EXAMPLES > 0
+SOAK_SEED = int(os.environ.get("PA10_SOAK_SEED", "0"))
 COUNTS = {}
 
 
@@ -192,10 +196,11 @@ def test_frm_ctrl_speed_never_exceeds_v_m(q_ref, q_cur, k_pv, v_m, k_pr):
 
 
 # The closed loop: random reachable targets, bases, tools, gains, weights.
-CLOSED_LOOP_EXAMPLES = 10_000 if SOAK else 150
+CLOSED_LOOP_EXAMPLES = SOAK_EXAMPLES if SOAK else 150
 angle = st.floats(-180.0, 180.0)
 
 
+@seed(SOAK_SEED)
 @settings(max_examples=CLOSED_LOOP_EXAMPLES, derandomize=not SOAK,
           deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
@@ -242,7 +247,8 @@ def test_closed_loop_never_nan_never_past_a_limit(
         and np.all(speeds(log.sample_times(), th)
                    <= VELOCITY_LIMITS[:, None] * (1 + 1e-9))
         and np.all(np.abs(vel) <= VELOCITY_LIMITS[:, None] * (1 + 1e-9)))
-    count(f"closed loop ({'soak' if SOAK else 'CI sample'})", violated)
+    count(f"closed loop ({f'soak, seed {SOAK_SEED}' if SOAK else 'CI sample'})",
+          violated)
     assert not violated
 
 
