@@ -45,15 +45,6 @@ def validate_frame(frame, name: str = "frame") -> np.ndarray:
     return values
 
 
-def frame_error(frame) -> str | None:
-    """The problem with a frame, as validate_frame would word it, or None."""
-    try:
-        validate_frame(frame)
-    except ValueError as e:
-        return str(e)
-    return None
-
-
 def transform_from_frame(frame, name: str = "frame") -> RigidTransform:
     """The RigidTransform (metres) of a validated 12-value frame (mm)."""
     values = validate_frame(frame, name)

@@ -1,4 +1,4 @@
-"""Small rotation helpers on 3x3 numpy arrays, for the per-step hot path."""
+"""Small rotation helpers for the per-step hot path."""
 
 import math
 
@@ -30,15 +30,6 @@ def rotation_log(R: np.ndarray) -> np.ndarray:
             axis = -axis
         return axis * angle
     return skew * (angle / sin_angle)
-
-
-def is_rotation(R: np.ndarray, tolerance: float = 1e-6) -> bool:
-    """True if R is finite, orthonormal within ``tolerance`` and proper."""
-    if not np.all(np.isfinite(R)):
-        return False
-    if np.max(np.abs(R @ R.T - np.eye(3))) > tolerance:
-        return False
-    return np.linalg.det(R) > 0
 
 
 def frame_is_valid(frame, tolerance: float = 1e-6) -> bool:

@@ -52,7 +52,7 @@ class Pa10Display(Diagram):
         params.role = Role.kIllustration
         params.prefix = f"{prefix}/arm"
         params.publish_period = publish_period
-        self._visualizer = MeshcatVisualizer.AddToBuilder(
+        MeshcatVisualizer.AddToBuilder(
             builder, scene_graph, meshcat, params)
         fk = builder.AddNamedSystem("tool_fk", ForwardKinematics(tool=tool))
         markers = builder.AddSystem(Pa10Markers(
@@ -65,6 +65,3 @@ class Pa10Display(Diagram):
         builder.ExportInput(markers.GetInputPort("target"), "target")
         builder.BuildInto(self)
         self.set_name("pa10disp")
-
-    def visualizer(self) -> MeshcatVisualizer:
-        return self._visualizer
