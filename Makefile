@@ -33,8 +33,8 @@ bench: $(STAMP)
 	$(PY) benchmarks/scaling.py
 	$(PY) benchmarks/hardware_realtime.py
 
-# 10,000 random closed-loop examples, ten processes of 1,000 (pydrake's
-# Python systems are never freed); each prints its counts.
+# 10,000 random closed-loop examples, ten processes of 1,000 with their own
+# seeds; each prints its counts.
 soak: $(STAMP)
 	for seed in 1 2 3 4 5 6 7 8 9 10; do \
 	  PA10_SOAK=1000 PA10_SOAK_SEED=$$seed $(PY) -m pytest -q -s \

@@ -16,9 +16,8 @@ from pa10drake.station import MakeRmrcDiagram
 from pa10drake.systems import ForwardKinematics, FrameController, JacobianInverse
 
 # CI runs a fixed, derandomized sample. `make soak` runs 10,000 closed-loop
-# examples as ten processes of PA10_SOAK=1000 with seeds PA10_SOAK_SEED:
-# pydrake's Python systems are never freed (about 1.7 MB per diagram), so
-# one process for all of them would need some 17 GB.
+# examples as ten processes of PA10_SOAK=1000, each with its own seed
+# PA10_SOAK_SEED.
 SOAK_EXAMPLES = int(os.environ.get("PA10_SOAK", "0"))
 SOAK = SOAK_EXAMPLES > 0
 SOAK_SEED = int(os.environ.get("PA10_SOAK_SEED", "0"))
@@ -195,6 +194,21 @@ def test_frm_ctrl_speed_never_exceeds_v_m(q_ref, q_cur, k_pv, v_m, k_pr):
     assert not violated
 
 
+# One diagram per arm mode, reused: each example gets a fresh Context and
+# sets its base, tool, gains, weights and target through the services (their
+# values live in the Context), as a Monte-Carlo user would.
+_CLOSED_LOOP_DIAGRAMS = {}
+
+
+def closed_loop_diagram(kind):
+    if kind not in _CLOSED_LOOP_DIAGRAMS:
+        scenario = LoadScenario()
+        scenario.arm.kind = kind
+        _CLOSED_LOOP_DIAGRAMS[kind] = MakeRmrcDiagram(scenario, log=True)
+    return _CLOSED_LOOP_DIAGRAMS[kind]
+
+
+
 # The closed loop: random reachable targets, bases, tools, gains, weights.
 CLOSED_LOOP_EXAMPLES = SOAK_EXAMPLES if SOAK else 150
 angle = st.floats(-180.0, 180.0)
@@ -218,25 +232,35 @@ angle = st.floats(-180.0, 180.0)
 def test_closed_loop_never_nan_never_past_a_limit(
         dq, base_xyz, base_rpy, tool_xyz, tool_rpy, k_pv, v_m, k_pr,
         joint_weight, joint_velocity, kind):
-    scenario = LoadScenario()
-    scenario.arm.kind = kind
-    scenario.base_in_world = Pose(xyz_mm=base_xyz, rpy_deg=base_rpy)
-    scenario.tool = Pose(xyz_mm=tool_xyz, rpy_deg=tool_rpy)
-    scenario.frm_ctrl.k_pv, scenario.frm_ctrl.v_m = k_pv, v_m
-    scenario.frm_ctrl.k_pr = k_pr
-    scenario.mixer.joint = [joint_weight] * 7
-    scenario.joint_velocity = joint_velocity
-    q0 = scenario.initial_positions()
-    q_target = np.clip(q0 + dq, -POSITION_LIMITS, POSITION_LIMITS)
-    fk = ForwardKinematics(tool=scenario.tool.frame())
-    context = fk.CreateDefaultContext()
-    fk.GetInputPort("th").FixValue(context, q_target)
-    target_frame = compose_frames(scenario.base_in_world.frame(),
-                                  fk.GetOutputPort("frame").Eval(context))
-    diagram = MakeRmrcDiagram(scenario, log=True)
+    diagram = closed_loop_diagram(kind)
     root = diagram.CreateDefaultContext()
-    move = diagram.GetSubsystemByName("move")
-    move.com_move(move.GetMyMutableContextFromRoot(root), target_frame)
+
+    def service(name):
+        system = diagram.GetSubsystemByName(name)
+        return system, system.GetMyMutableContextFromRoot(root)
+
+    X_WB = Pose(xyz_mm=base_xyz, rpy_deg=base_rpy).frame()
+    tool = Pose(xyz_mm=tool_xyz, rpy_deg=tool_rpy).frame()
+    for name in ("coord_trans", "tr_jacob"):
+        system, context = service(name)
+        system.set_trans(context, X_WB)
+    system, context = service("pa10fk")
+    system.set_tool(context, tool)
+    system, context = service("frm_ctrl")
+    system.set_param(context, k_pv, v_m, k_pr)
+    system, context = service("mixer")
+    system.set_weight(context, "joint", joint_weight)
+    system, context = service("joint_velocity")
+    system.get_mutable_source_value(context).set_value(
+        np.asarray(joint_velocity))
+    q0 = LoadScenario().initial_positions()
+    q_target = np.clip(q0 + dq, -POSITION_LIMITS, POSITION_LIMITS)
+    fk = ForwardKinematics(tool=tool)
+    fk_context = fk.CreateDefaultContext()
+    fk.GetInputPort("th").FixValue(fk_context, q_target)
+    system, context = service("move")
+    system.com_move(context, compose_frames(
+        X_WB, fk.GetOutputPort("frame").Eval(fk_context)))
     Simulator(diagram, root).AdvanceTo(0.4)
     log = diagram.GetSubsystemByName("log_th").FindLog(root)
     th = log.data()
