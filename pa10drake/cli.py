@@ -214,6 +214,19 @@ def _diagram(args) -> int:
     return 0
 
 
+def _add_run_arguments(command, *, default_scenario):
+    """The arguments `sim` and `hw` share."""
+    command.add_argument("scenario", nargs="?", default=None,
+                         help=f"scenario YAML (default: {default_scenario})")
+    command.add_argument("--duration", type=float, default=None,
+                         help="seconds to run (default: the scenario's)")
+    command.add_argument("--no-meshcat", action="store_true",
+                         help="run without the Meshcat display")
+    command.add_argument("--log", metavar="F.npz", default=None,
+                         help="write t, th, vel, frame, target, state and "
+                              "diagnostics arrays")
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pa10drake",
@@ -224,15 +237,8 @@ def _parser() -> argparse.ArgumentParser:
     sim = commands.add_parser(
         "sim", help="run the simulation diagram (figure 2-1)",
         description="Run the RMRC simulation diagram on a scenario.")
-    sim.add_argument("scenario", nargs="?", default=None,
-                     help="scenario YAML (default: the embedded default tour,"
-                          " as diagrams/simulation.yaml)")
-    sim.add_argument("--duration", type=float, default=None,
-                     help="simulated seconds (default: the scenario's)")
-    sim.add_argument("--no-meshcat", action="store_true",
-                     help="run without the Meshcat display")
-    sim.add_argument("--log", metavar="F.npz", default=None,
-                     help="write t, th, vel, frame, target, state arrays")
+    _add_run_arguments(sim, default_scenario="the embedded default tour, "
+                       "as diagrams/simulation.yaml")
     sim.add_argument("--plot", metavar="F.png", default=None,
                      help="plot joint angles, speeds, hand error and speed")
     sim.add_argument("--record", metavar="F.html", default=None,
@@ -249,15 +255,8 @@ def _parser() -> argparse.ArgumentParser:
                     "simulator: joint velocities to the PA10 driver over "
                     "LCM, measured angles back. Start `pa10drake driver` "
                     "first. Runs at real time.")
-    hw.add_argument("scenario", nargs="?", default=None,
-                    help="scenario YAML (default: the default tour on the "
-                         "hardware path, as diagrams/hardware.yaml)")
-    hw.add_argument("--duration", type=float, default=None,
-                    help="seconds (default: the scenario's)")
-    hw.add_argument("--no-meshcat", action="store_true",
-                    help="run without the Meshcat display of the measured arm")
-    hw.add_argument("--log", metavar="F.npz", default=None,
-                    help="write t, th, vel, frame, target, state arrays")
+    _add_run_arguments(hw, default_scenario="the default tour on the "
+                       "hardware path, as diagrams/hardware.yaml")
     hw.add_argument("--lcm-url", default=None,
                     help="LCM URL (default: the scenario's; ttl=0)")
     hw.set_defaults(run=_hw, record=None, plot=None, rate=None)
