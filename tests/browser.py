@@ -19,15 +19,14 @@ def chromium():
     return shutil.which("chromium") or shutil.which("chromium-browser")
 
 
-def screenshot(url, out: Path, *, live: bool):
-    """Renders ``url`` into ``out`` (PNG). A live Meshcat page keeps its
-    websocket open, so it is given wall time (--timeout); a static replay is
-    given virtual time."""
-    wait = "--timeout=8000" if live else "--virtual-time-budget=8000"
+def screenshot(url, out: Path):
+    """Renders ``url`` into ``out`` (PNG) after 8 s of wall time. (Virtual
+    time, --virtual-time-budget, never settles on a live Meshcat page, whose
+    websocket stays open, and now and then hangs on a replay too.)"""
     with tempfile.TemporaryDirectory() as profile:
         subprocess.run(
-            [chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={profile}", wait,
-             f"--screenshot={out}", url],
+            [chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
+             "--timeout=8000", f"--screenshot={out}", url],
             check=True, capture_output=True, timeout=120)
     return out
 

@@ -156,7 +156,7 @@ def test_replay_renders_the_arm_in_chromium(tmp_path):
                       str(replay))
     _, stderr = process.communicate(timeout=300)
     assert process.returncode == 0, stderr
-    shot = screenshot(replay.as_uri(), tmp_path / "replay.png", live=False)
+    shot = screenshot(replay.as_uri(), tmp_path / "replay.png")
     blue = arm_blue_pixels(shot)
     assert blue > 500, f"only {blue} arm-blue pixels in the replay"
 
@@ -170,7 +170,7 @@ def test_live_page_renders_the_arm_in_chromium(tmp_path):
         # A user opens the page once the run is under way: the browser must
         # get the whole scene then, not only what is sent after it joined.
         time.sleep(4.0)
-        shot = screenshot(url, tmp_path / "live.png", live=True)
+        shot = screenshot(url, tmp_path / "live.png")
     finally:
         process.kill()
         process.communicate()
@@ -183,5 +183,5 @@ def test_blank_page_has_no_arm_blue(tmp_path):
     # The pixel test can fail: a page without the arm has none of its blue.
     page = tmp_path / "blank.html"
     page.write_text("<html><body style='background:#ccc'></body></html>")
-    shot = screenshot(page.as_uri(), tmp_path / "blank.png", live=False)
+    shot = screenshot(page.as_uri(), tmp_path / "blank.png")
     assert arm_blue_pixels(shot) == 0
