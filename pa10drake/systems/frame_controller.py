@@ -103,17 +103,6 @@ class FrameController(LeafSystem):
             self._param_index).get_value()
         return float(k_pv), float(v_m), float(k_pr)
 
-    def error(self, context) -> np.ndarray | None:
-        """The combined error e (6, mm), or None when an input is garbage."""
-        ref = self._ref_frm.Eval(context).tolist()
-        cur = self._cur_frm.Eval(context).tolist()
-        if not (frame_is_valid(ref) and frame_is_valid(cur)):
-            return None
-        k_pr = context.get_numeric_parameter(self._param_index)[2]
-        w = rotation_error_log(ref, cur)
-        return np.array([ref[9] - cur[9], ref[10] - cur[10], ref[11] - cur[11],
-                         k_pr * w[0], k_pr * w[1], k_pr * w[2]])
-
     def _calc_control(self, context, abstract_value):
         # Plain Python on the 12 + 12 numbers: far cheaper than numpy here.
         ref = self._ref_frm.Eval(context).tolist()
