@@ -11,7 +11,7 @@ export DRAKE_DEPRECATION_RUNTIME_SEVERITY = error
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml
+$(STAMP): pyproject.toml pa10drake/_kernels.c
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'
@@ -42,4 +42,4 @@ soak: $(STAMP)
 	done
 
 clean:
-	rm -rf $(VENV) $(OUT) build *.egg-info
+	rm -rf $(VENV) $(OUT) build *.egg-info pa10drake/*.so

@@ -4,6 +4,7 @@ import numpy as np
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, validate_frame
 
 
@@ -44,9 +45,6 @@ class CoordinateTransform(LeafSystem):
         return context.get_numeric_parameter(self._trans_index).CopyToVector()
 
     def _calc_out(self, context, output):
-        T = context.get_numeric_parameter(self._trans_index).get_value()
-        frame_in = self._in.Eval(context)
-        R_T = T[:9].reshape(3, 3)
-        out = output.get_mutable_value()
-        out[:9] = (R_T @ frame_in[:9].reshape(3, 3)).reshape(-1)
-        out[9:] = R_T @ frame_in[9:] + T[9:]
+        _kernels.compose_frame(
+            context.get_numeric_parameter(self._trans_index).get_value(),
+            self._in.Eval(context), output.get_mutable_value())

@@ -7,6 +7,7 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import (
     BasicVector, LeafSystem, NumericParameterIndex, ValueProducer)
 
+from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, MM_PER_M, validate_frame
 from pa10drake.pa10 import FLANGE_FRAME_NAME, NUM_JOINTS, MakePa10Plant
 
@@ -99,25 +100,20 @@ class ForwardKinematics(LeafSystem):
     def _calc_kinematics(self, context, abstract_value):
         value = abstract_value.get_mutable_value()
         q = self._th.Eval(context)
-        if not np.isfinite(q).all():
+        if not _kernels.all_finite(q):
             raise RuntimeError(
                 f"{self.get_name()}: input port 'th' has a non-finite joint "
                 f"angle {q.tolist()}")
         plant_context = value.plant_context
         self._plant.SetPositions(plant_context, q)
         tool = context.get_numeric_parameter(self._tool_index).get_value()
-        p_FT = tool[9:] * (1.0 / MM_PER_M)
-        X_BF = self._flange.CalcPoseInWorld(plant_context).GetAsMatrix34()
-        R_BF = X_BF[:, :3]
-        frame = value.frame
-        frame[:9] = (R_BF @ tool[:9].reshape(3, 3)).ravel()
-        frame[9:] = (X_BF[:, 3] + R_BF @ p_FT) * MM_PER_M
         J_BT = self._plant.CalcJacobianSpatialVelocity(
-            plant_context, JacobianWrtVariable.kV, self._flange, p_FT,
-            self._world, self._world)
-        # Drake orders spatial velocity [ω; v]; the wire format is [v; ω].
-        value.jacob[:21] = J_BT[3:].ravel() * MM_PER_M
-        value.jacob[21:] = J_BT[:3].ravel()
+            plant_context, JacobianWrtVariable.kV, self._flange,
+            tool[9:] * (1.0 / MM_PER_M), self._world, self._world)
+        # Tool composition, mm, and Drake's [ω; v] rows to the wire's [v; ω].
+        _kernels.tool_kinematics(
+            self._flange.CalcPoseInWorld(plant_context).GetAsMatrix34(),
+            J_BT, tool, value.frame, value.jacob)
 
     def _calc_frame(self, context, output):
         output.SetFromVector(self._kinematics.Eval(context).frame)

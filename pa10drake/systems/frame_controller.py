@@ -1,15 +1,12 @@
 """frm_ctrl: trajectory control, target and current hand frame → hand
 velocity."""
 
-import math
-
 import numpy as np
 
-from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import (
-    BasicVector, LeafSystem, NumericParameterIndex, ValueProducer)
+    BasicVector, LeafSystem, NumericParameterIndex)
 
-from pa10drake.rotation import frame_is_valid, rotation_error_log
+from pa10drake import _kernels
 
 DEFAULT_K_PV = 1.0     # s, the time constant of the error's decay
 DEFAULT_V_M = 200.0    # mm/s, the hand speed limit
@@ -66,19 +63,14 @@ class FrameController(LeafSystem):
         self._param_index = self.DeclareNumericParameter(BasicVector(defaults))
         self._ref_frm = self.DeclareVectorInputPort("ref_frm", 12)
         self._cur_frm = self.DeclareVectorInputPort("cur_frm", 12)
-        # vel and state share one evaluation of the error per step.
-        self._control = self.DeclareCacheEntry(
-            description="hand velocity and arrival",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make([[0.0] * 6, 0.0]),
-                calc=self._calc_control),
-            prerequisites_of_calc={
-                self.input_port_ticket(self._ref_frm.get_index()),
-                self.input_port_ticket(self._cur_frm.get_index()),
-                self.numeric_parameter_ticket(
-                    NumericParameterIndex(self._param_index)),
-            })
-        ticket = {self._control.ticket()}
+        ticket = {
+            self.input_port_ticket(self._ref_frm.get_index()),
+            self.input_port_ticket(self._cur_frm.get_index()),
+            self.numeric_parameter_ticket(
+                NumericParameterIndex(self._param_index)),
+        }
+        # Each output runs the compiled control law itself: cheaper than a
+        # shared cache entry's extra callback.
         self._vel = self.DeclareVectorOutputPort(
             "vel", 6, self._calc_vel, prerequisites_of_calc=ticket)
         self._state = self.DeclareVectorOutputPort(
@@ -103,31 +95,16 @@ class FrameController(LeafSystem):
             self._param_index).get_value()
         return float(k_pv), float(v_m), float(k_pr)
 
-    def _calc_control(self, context, abstract_value):
-        # Plain Python on the 12 + 12 numbers: far cheaper than numpy here.
-        ref = self._ref_frm.Eval(context).tolist()
-        cur = self._cur_frm.Eval(context).tolist()
-        control = abstract_value.get_mutable_value()
-        if not (frame_is_valid(ref) and frame_is_valid(cur)):
-            control[0] = [0.0] * 6
-            control[1] = 0.0
-            return
-        k_pv, v_m, k_pr = context.get_numeric_parameter(
-            self._param_index).get_value().tolist()
-        w = rotation_error_log(ref, cur)
-        e = [ref[9] - cur[9], ref[10] - cur[10], ref[11] - cur[11],
-             k_pr * w[0], k_pr * w[1], k_pr * w[2]]
-        norm = math.sqrt(sum(x * x for x in e))
-        # v = e / k_pv, scaled to v_m when faster.
-        gain = 1.0 / k_pv
-        if norm * gain > v_m:
-            gain = v_m / norm
-        control[0] = [e[0] * gain, e[1] * gain, e[2] * gain,
-                      w[0] * gain, w[1] * gain, w[2] * gain]
-        control[1] = 1.0 if norm <= self._tolerance else 0.0
+    def _control(self, context, vel):
+        """Writes the hand velocity into ``vel`` (or nothing when None);
+        returns the arrival state."""
+        return _kernels.frame_control(
+            self._ref_frm.Eval(context), self._cur_frm.Eval(context),
+            context.get_numeric_parameter(self._param_index).get_value(),
+            self._tolerance, vel)
 
     def _calc_vel(self, context, output):
-        output.SetFromVector(self._control.Eval(context)[0])
+        self._control(context, output.get_mutable_value())
 
     def _calc_state(self, context, output):
-        output.SetAtIndex(0, self._control.Eval(context)[1])
+        output.SetAtIndex(0, self._control(context, None))

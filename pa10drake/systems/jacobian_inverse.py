@@ -4,14 +4,8 @@ import numpy as np
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from pa10drake import _kernels
 from pa10drake.pa10 import NUM_JOINTS, VELOCITY_LIMITS
-
-try:
-    # numpy's LAPACK kernel behind np.linalg.eigh, without the wrapper's
-    # checks: about twice as fast on a 6×6 (the input is checked finite).
-    from numpy.linalg._umath_linalg import eigh_lo as _symmetric_eigen
-except ImportError:  # a numpy that moved it: the public function
-    _symmetric_eigen = np.linalg.eigh
 
 # Rows in radians are scaled by this length (mm per rad, frm_ctrl's k_pr) so
 # that 1 rad/s of hand or joint rotation weighs as much as 200 mm/s.
@@ -34,9 +28,6 @@ _CONDITION, _MANIPULABILITY, _DAMPING, _SCALE, _FAULT = range(
 DIAGNOSTICS_NAMES = [f"sigma_{i + 1}" for i in range(NUM_JOINTS)] + [
     "condition", "manipulability", "damping", "velocity_scale", "fault"]
 PRIORITIES = ("weighted", "strict")
-# Singular values below this fraction of the largest count as zero when the
-# primary task's row space is taken for the null-space projection.
-_RANK_TOLERANCE = 1e-12
 
 
 def default_row_scale(rows, length_scale=DEFAULT_LENGTH_SCALE):
@@ -161,115 +152,50 @@ class JacobianInverse(LeafSystem):
 
     def solve(self, sequence) -> np.ndarray:
         """Joint velocities for one flat sequence (the output's arithmetic)."""
-        return self._solve(sequence, with_diagnostics=False)
+        qdot = np.empty(self._n)
+        self._solve(np.ascontiguousarray(sequence, dtype=float).ravel(), qdot,
+                    None)
+        return qdot
 
     def diagnostics(self, sequence) -> np.ndarray:
         """The ``diagnostics`` vector for one flat sequence."""
-        return self._solve(sequence, with_diagnostics=True)
+        out = np.empty(DIAGNOSTICS_SIZE)
+        self._diagnose(np.ascontiguousarray(sequence, dtype=float).ravel(),
+                       out)
+        return out
 
-    def _solve(self, sequence, *, with_diagnostics):
-        table = np.asarray(sequence, dtype=float).reshape(
-            self._rows, self._n + 1)
-        if not np.isfinite(table).all():
-            return self._diagnostics_of_fault() if with_diagnostics else \
-                np.zeros(self._n)
-        scaled = table * self._row_scale[:, None]
-        if self._priority == "strict":
-            primary = _weighted_rows(scaled[:self._primary_rows])
-            secondary = _weighted_rows(scaled[self._primary_rows:])
-        elif with_diagnostics:
-            # The singular values of the rows that carry weight.
-            primary = _weighted_rows(scaled)
-            secondary = None
-        else:
-            # All-zero rows add nothing to AᵀA nor to Aᵀb: the same solution
-            # without sorting them out.
-            primary = scaled
-            secondary = None
-        if primary is None:
-            qdot, sigma_sq, damping_sq = (np.zeros(self._n), np.zeros(0),
-                                          np.zeros(0))
-        else:
-            qdot, sigma_sq, damping_sq, V_r = self._damped_solve(
-                primary[:, 1:], primary[:, 0],
-                with_basis=secondary is not None)
-            if secondary is not None:
-                qdot = qdot + self._null_space_solve(secondary, qdot, V_r)
-        ratio = (np.abs(qdot) * self._inverse_velocity_limits).max()
-        scale = 1.0
-        if ratio > 1.0:
-            scale = 1.0 / ratio
-            qdot *= scale
-        if not with_diagnostics:
-            return qdot
-        return self._diagnostics_of(sigma_sq, damping_sq, scale)
+    def _solve(self, sequence, qdot, spectrum):
+        """Writes q̇ into ``qdot`` (and, with ``spectrum``, the squared
+        singular values and dampings into it); returns (velocity scale,
+        number of singular values), the number -1 on a non-finite
+        sequence."""
+        return _kernels.jinv_solve(
+            sequence, self._row_scale, self._inverse_velocity_limits,
+            self._inverse_threshold_sq, self._max_damping_sq,
+            self._primary_rows if self._priority == "strict" else self._rows,
+            qdot, spectrum)
 
-    def _damped_solve(self, A, b, *, with_basis=False):
-        """The damped least-squares solution of A q̇ = b, the squared
-        singular values and dampings (descending), and an orthonormal basis
-        (columns) of A's row space, for the null-space projection."""
-        if A.shape[0] <= self._n:
-            # A Aᵀ = U Σ² Uᵀ; q̇ = Aᵀ U diag(1/(σ² + λ²)) Uᵀ b = V Σ/(Σ²+λ²) Uᵀ b.
-            sigma_sq, U = _symmetric_eigen(A @ A.T)
-            sigma_sq = np.maximum(sigma_sq, 0.0)
-            damping_sq = self._damping_sq(sigma_sq)
-            qdot = A.T @ (U @ ((b @ U) / (sigma_sq + damping_sq)))
-            if not with_basis:
-                return qdot, sigma_sq[::-1], damping_sq[::-1], None
-            keep = sigma_sq > _RANK_TOLERANCE * max(sigma_sq.max(), 1.0)
-            V_r = (A.T @ U[:, keep]) / np.sqrt(sigma_sq[keep])
-        else:
-            # AᵀA = V Σ² Vᵀ; q̇ = V diag(1/(σ² + λ²)) Vᵀ Aᵀ b.
-            sigma_sq, V = _symmetric_eigen(A.T @ A)
-            sigma_sq = np.maximum(sigma_sq, 0.0)
-            damping_sq = self._damping_sq(sigma_sq)
-            qdot = V @ (((b @ A) @ V) / (sigma_sq + damping_sq))
-            keep = sigma_sq > _RANK_TOLERANCE * max(sigma_sq.max(), 1.0)
-            V_r = V[:, keep]
-        return qdot, sigma_sq[::-1], damping_sq[::-1], V_r
-
-    def _null_space_solve(self, secondary, qdot_primary, V_r):
-        """The secondary rows solved, damped, within the primary task's null
-        space N = I − V_r V_rᵀ, after what the primary motion already does."""
-        A2 = secondary[:, 1:]
-        residual = secondary[:, 0] - A2 @ qdot_primary
-        A2N = A2 - (A2 @ V_r) @ V_r.T
-        z, _, _, _ = self._damped_solve(A2N, residual)
-        return z - V_r @ (V_r.T @ z)
-
-    def _damping_sq(self, sigma_sq):
-        """λ² = λ_max² (1 − σ²/σ₀²) below σ₀, else 0."""
-        return self._max_damping_sq * np.maximum(
-            0.0, 1.0 - sigma_sq * self._inverse_threshold_sq)
-
-    def _diagnostics_of(self, sigma_sq, damping_sq, scale):
-        out = np.zeros(DIAGNOSTICS_SIZE)
-        sigma = np.sqrt(sigma_sq[:self._n])
-        out[:sigma.size] = sigma
-        if sigma.size:
+    def _diagnose(self, sequence, out):
+        n = self._n
+        spectrum = np.empty(2 * n)
+        scale, count = self._solve(sequence, np.empty(n), spectrum)
+        out[:] = 0.0
+        if count < 0:
+            out[_FAULT] = 1.0
+            return
+        sigma = np.sqrt(spectrum[:count])
+        out[:count] = sigma
+        if count:
             out[_CONDITION] = (sigma[0] / sigma[-1] if sigma[-1] > 0
                                else np.inf)
             out[_MANIPULABILITY] = np.prod(sigma)
-            out[_DAMPING] = np.sqrt(damping_sq[sigma.size - 1])
+            out[_DAMPING] = np.sqrt(spectrum[n + count - 1])
         out[_SCALE] = scale
-        return out
-
-    def _diagnostics_of_fault(self):
-        out = np.zeros(DIAGNOSTICS_SIZE)
-        out[_SCALE] = 0.0
-        out[_FAULT] = 1.0
-        return out
 
     def _calc_vel(self, context, output):
-        output.SetFromVector(self.solve(self._y_jacob.Eval(context)))
+        self._solve(self._y_jacob.Eval(context), output.get_mutable_value(),
+                    None)
 
     def _calc_diagnostics(self, context, output):
-        output.SetFromVector(self.diagnostics(self._y_jacob.Eval(context)))
+        self._diagnose(self._y_jacob.Eval(context), output.get_mutable_value())
 
-
-def _weighted_rows(table):
-    """The rows that carry weight (not all zero), or None."""
-    active = table.any(axis=1)
-    if active.all():
-        return table
-    return table[active] if active.any() else None

@@ -4,6 +4,7 @@ import numpy as np
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, validate_frame
 from pa10drake.pa10 import NUM_JOINTS
 
@@ -48,10 +49,7 @@ class JacobianTransform(LeafSystem):
         return context.get_numeric_parameter(self._trans_index).CopyToVector()
 
     def _calc_y_jacob(self, context, output):
-        R = context.get_numeric_parameter(
-            self._trans_index).get_value()[:9].reshape(3, 3)
-        # Both 3-row blocks of J rotate by R: one broadcast product.
-        J = self._jacob.Eval(context).reshape(2, 3, NUM_JOINTS)
-        table = output.get_mutable_value().reshape(6, NUM_JOINTS + 1)
-        table[:, 0] = self._vel.Eval(context)
-        table[:, 1:] = (R @ J).reshape(6, NUM_JOINTS)
+        _kernels.jacobian_rows(
+            context.get_numeric_parameter(self._trans_index).get_value(),
+            self._vel.Eval(context), self._jacob.Eval(context),
+            output.get_mutable_value())

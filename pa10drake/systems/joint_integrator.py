@@ -5,9 +5,9 @@ import numpy as np
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from pa10drake import _kernels
 from pa10drake.pa10 import (
-    NUM_JOINTS, POSITION_LIMITS, VELOCITY_LIMITS, CheckedJointAngles,
-    stopping_speed)
+    NUM_JOINTS, POSITION_LIMITS, VELOCITY_LIMITS, CheckedJointAngles)
 
 
 class JointIntegrator(LeafSystem):
@@ -45,23 +45,24 @@ class JointIntegrator(LeafSystem):
             raise ValueError(f"vel_7dof: time_step must be > 0, got {period}")
         self._period = float(period)
         self._q_max = np.asarray(position_limits, dtype=float)
-        self._q_min = -self._q_max
         self._start_limits = np.asarray(start_limits, dtype=float)
         self._v_max = np.asarray(velocity_limits, dtype=float)
-        self._v_min = -self._v_max
         self._a_max = (None if acceleration_limits is None
                        else np.asarray(acceleration_limits, dtype=float))
         q0 = np.zeros(NUM_JOINTS) if initial_positions is None else \
             self.checked_positions(initial_positions)
-        self._xd_index = self.DeclareDiscreteState(
-            BasicVector(np.r_[q0, np.zeros(NUM_JOINTS)]))
+        # Angles and applied velocities are state groups of their own, so
+        # ``position`` is a state output port: no calculation at all.
+        self._q_index = self.DeclareDiscreteState(BasicVector(q0))
+        self._v_index = self.DeclareDiscreteState(NUM_JOINTS)
         self._vel = self.DeclareVectorInputPort("vel", NUM_JOINTS)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0,
                                                 self._update)
-        self._position = self.DeclareVectorOutputPort(
-            "position", NUM_JOINTS, self._calc_position,
+        self._position = self.DeclareStateOutputPort("position",
+                                                     self._q_index)
+        self._state = self.DeclareVectorOutputPort(
+            "state", 2 * NUM_JOINTS, self._calc_state,
             prerequisites_of_calc={self.xd_ticket()})
-        self._state = self.DeclareStateOutputPort("state", self._xd_index)
 
     def checked_positions(self, q) -> np.ndarray:
         """``q`` as 7 angles, or ValueError naming what is wrong."""
@@ -70,36 +71,21 @@ class JointIntegrator(LeafSystem):
 
     def set_positions(self, context, q):
         """Sets the joint angles (and zero velocity) in ``context``."""
-        context.get_mutable_discrete_state(self._xd_index).SetFromVector(
-            np.r_[self.checked_positions(q), np.zeros(NUM_JOINTS)])
+        q = self.checked_positions(q)
+        context.get_mutable_discrete_state(self._q_index).SetFromVector(q)
+        context.get_mutable_discrete_state(self._v_index).SetZero()
 
     def _update(self, context, discrete_state):
-        x = context.get_discrete_state(self._xd_index).get_value()
-        q = x[:NUM_JOINTS]
-        v = self._vel.Eval(context)
-        if not np.isfinite(v).all():
-            v = np.zeros(NUM_JOINTS)
-        v = np.minimum(np.maximum(v, self._v_min), self._v_max)
-        dt = self._period
-        if self._a_max is not None:
-            v_prev = x[NUM_JOINTS:]
-            dv = self._a_max * dt
-            v = np.minimum(np.maximum(v, v_prev - dv), v_prev + dv)
-            # Brake so the joint stops at the limit, decelerating by at most
-            # a·dt per step.
-            v = np.minimum(v, stopping_speed(self._q_max - q, self._a_max,
-                                             dt))
-            v = np.maximum(v, -stopping_speed(self._q_max + q, self._a_max,
-                                              dt))
-        # A start outside narrowed limits may stay, but never move outward.
-        q_next = np.minimum(np.maximum(q + dt * v, np.minimum(self._q_min, q)),
-                            np.maximum(self._q_max, q))
-        x_next = discrete_state.get_mutable_vector(self._xd_index)\
-            .get_mutable_value()
-        x_next[NUM_JOINTS:] = (q_next - q) * (1.0 / dt)
-        x_next[:NUM_JOINTS] = q_next
+        # Clip, limit the acceleration, brake before the limits, clamp.
+        x = context.get_discrete_state()
+        _kernels.integrate_joints(
+            x.get_value(self._q_index), x.get_value(self._v_index),
+            self._vel.Eval(context), self._q_max, self._v_max, self._a_max,
+            self._period, discrete_state.get_mutable_value(self._q_index),
+            discrete_state.get_mutable_value(self._v_index))
 
-    def _calc_position(self, context, output):
-        output.SetFromVector(
-            context.get_discrete_state(self._xd_index).get_value()[
-                :NUM_JOINTS])
+    def _calc_state(self, context, output):
+        x = context.get_discrete_state()
+        state = output.get_mutable_value()
+        state[:NUM_JOINTS] = x.get_value(self._q_index)
+        state[NUM_JOINTS:] = x.get_value(self._v_index)

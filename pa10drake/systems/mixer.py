@@ -4,6 +4,7 @@ import numpy as np
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from pa10drake import _kernels
 from pa10drake.pa10 import NUM_JOINTS
 
 _COLUMNS = NUM_JOINTS + 1
@@ -89,17 +90,15 @@ class Mixer(LeafSystem):
             self._weight_index[name]).CopyToVector().tolist()
 
     def _calc_out(self, context, output):
-        out = output.get_mutable_value().reshape(self._rows, _COLUMNS)
+        out = output.get_mutable_value()
         first = 0
         for name, (rows, _) in TASKS.items():
-            block = out[first:first + rows]
             port = self._inputs[name]
+            # A task of weight zero, or unconnected, gives zero rows (its
+            # input is not even evaluated then).
             weights = context.get_numeric_parameter(
                 self._weight_index[name]).get_value()
-            # A task of weight zero, or unconnected, gives zero rows.
-            if weights.any() and port.HasValue(context):
-                np.multiply(port.Eval(context).reshape(rows, _COLUMNS),
-                            weights[:, None], out=block)
-            else:
-                block[:] = 0.0
+            rows_in = (port.Eval(context) if _kernels.any_nonzero(weights)
+                       and port.HasValue(context) else None)
+            _kernels.weight_rows(out, first, _COLUMNS, weights, rows_in)
             first += rows

@@ -11,9 +11,9 @@ from pa10drake.frames import validate_frame
 # is always reachable, used until com_move or waypoints say otherwise.
 HOME_FRAME = np.array([1.0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 1327.0])
 
-_TARGET = slice(0, 12)
-_INDEX = 12         # current waypoint, or -1 for a com_move target
-_ARRIVED_AT = 13    # time arrival was first reported, or -1
+# The progress state: the current waypoint (-1 for a com_move target) and
+# the time arrival was first reported (-1 before).
+_INDEX, _ARRIVED_AT = 0, 1
 
 
 def _checked_waypoints(waypoints, what):
@@ -53,31 +53,32 @@ class MoveCommand(LeafSystem):
         self._dwell_time = float(dwell_time)
         self._loop = bool(loop)
         waypoint_array = _checked_waypoints(waypoints, "move")
-        initial = np.full(14, -1.0)
+        progress = np.full(2, -1.0)
         if len(waypoint_array):
-            initial[_TARGET] = waypoint_array[0]
-            initial[_INDEX] = 0
+            target = waypoint_array[0]
+            progress[_INDEX] = 0
         else:
-            initial[_TARGET] = validate_frame(frame, "move frame")
+            target = validate_frame(frame, "move frame")
         self._waypoints_index = self.DeclareAbstractParameter(
             AbstractValue.Make(waypoint_array))
-        self._xd_index = self.DeclareDiscreteState(BasicVector(initial))
+        # The target is a state group of its own, so ``frame`` is a state
+        # output port: no calculation at all.
+        self._target_index = self.DeclareDiscreteState(BasicVector(target))
+        self._progress_index = self.DeclareDiscreteState(
+            BasicVector(progress))
         self._state = self.DeclareVectorInputPort("state", 1)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        self._frame = self.DeclareVectorOutputPort(
-            "frame", 12, self._calc_frame,
-            prerequisites_of_calc={self.xd_ticket()})
+        self._frame = self.DeclareStateOutputPort("frame", self._target_index)
 
     def com_move(self, context, frame):
         """Makes ``frame`` (12, mm) the target in ``context`` and stops
         following waypoints. A bad frame raises ValueError and the old
         target stays."""
         values = validate_frame(frame, "move.com_move frame")
-        x = context.get_mutable_discrete_state(self._xd_index)
-        x.SetAtIndex(_INDEX, -1.0)
-        x.SetAtIndex(_ARRIVED_AT, -1.0)
-        for i, v in enumerate(values):
-            x.SetAtIndex(i, v)
+        progress = context.get_mutable_discrete_state(self._progress_index)
+        progress.SetFromVector([-1.0, -1.0])
+        context.get_mutable_discrete_state(self._target_index).SetFromVector(
+            values)
 
     def set_waypoints(self, context, waypoints):
         """Replaces the waypoints in ``context`` and targets the first. A bad
@@ -87,8 +88,10 @@ class MoveCommand(LeafSystem):
             raise ValueError("move.set_waypoints: need at least one waypoint")
         context.get_mutable_abstract_parameter(
             self._waypoints_index).set_value(array)
-        x = context.get_mutable_discrete_state(self._xd_index)
-        x.SetFromVector(np.r_[array[0], 0.0, -1.0])
+        progress = context.get_mutable_discrete_state(self._progress_index)
+        progress.SetFromVector([0.0, -1.0])
+        context.get_mutable_discrete_state(self._target_index).SetFromVector(
+            array[0])
 
     def waypoints(self, context) -> np.ndarray:
         """The waypoints in ``context`` (N x 12)."""
@@ -97,26 +100,25 @@ class MoveCommand(LeafSystem):
 
     def waypoint_index(self, context) -> int:
         """The current waypoint, or -1 when the target came from com_move."""
-        return int(context.get_discrete_state(self._xd_index).get_value()[
-            _INDEX])
+        return int(context.get_discrete_state(self._progress_index)
+                   .GetAtIndex(_INDEX))
 
     def _update(self, context, discrete_state):
-        x = context.get_discrete_state(self._xd_index).get_value()
+        x = context.get_discrete_state(self._progress_index).get_value()
         index = int(x[_INDEX])
         if index < 0:
             return EventStatus.DidNothing()
         arrived = self._state.Eval(context)[0] >= 0.5
         arrived_at = x[_ARRIVED_AT]
         t = context.get_time()
+        progress = discrete_state.get_mutable_vector(self._progress_index)
         if not arrived:
             if arrived_at < 0:
                 return EventStatus.DidNothing()
-            discrete_state.get_mutable_vector(self._xd_index).SetAtIndex(
-                _ARRIVED_AT, -1.0)
+            progress.SetAtIndex(_ARRIVED_AT, -1.0)
             return EventStatus.Succeeded()
         if arrived_at < 0:
-            discrete_state.get_mutable_vector(self._xd_index).SetAtIndex(
-                _ARRIVED_AT, t)
+            progress.SetAtIndex(_ARRIVED_AT, t)
             arrived_at = t
         if t - arrived_at < self._dwell_time - 1e-12:
             return EventStatus.Succeeded()
@@ -127,10 +129,7 @@ class MoveCommand(LeafSystem):
             if not self._loop or len(waypoints) < 2:
                 return EventStatus.Succeeded()
             following = 0
-        discrete_state.get_mutable_vector(self._xd_index).SetFromVector(
-            np.r_[waypoints[following], following, -1.0])
+        progress.SetFromVector([following, -1.0])
+        discrete_state.get_mutable_vector(self._target_index).SetFromVector(
+            waypoints[following])
         return EventStatus.Succeeded()
-
-    def _calc_frame(self, context, output):
-        output.SetFromVector(
-            context.get_discrete_state(self._xd_index).get_value()[_TARGET])

@@ -1,0 +1,966 @@
+/* The per-step arithmetic of the RMRC systems, compiled.
+ *
+ * Each system's Python callback reads its ports and parameters and hands the
+ * buffers to one function here, which writes the output in place. On arrays
+ * of 7 to 104 doubles a numpy call costs about a microsecond whatever it
+ * does; these loops cost tens of nanoseconds. Arguments are float64 buffers
+ * (numpy arrays, BasicVector views); matrices may have any strides. */
+
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#include <math.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ------------------------------------------------------------------------ */
+/* Buffers                                                                   */
+
+typedef struct {
+    Py_buffer view;
+    int held;
+} Buffer;
+
+static void release(Buffer *buffers, int count)
+{
+    for (int i = 0; i < count; ++i) {
+        if (buffers[i].held) {
+            PyBuffer_Release(&buffers[i].view);
+            buffers[i].held = 0;
+        }
+    }
+}
+
+static int is_double(const Py_buffer *view)
+{
+    const char *f = view->format;
+    if (view->itemsize != sizeof(double) || f == NULL) {
+        return 0;
+    }
+    if (*f == '<' || *f == '=' || *f == '@') {
+        ++f;
+    }
+    return f[0] == 'd' && f[1] == '\0';
+}
+
+/* A contiguous vector of doubles; size < 0 accepts any size. */
+static double *vector(PyObject *obj, Buffer *buffer, int writable,
+                      Py_ssize_t size, const char *what, Py_ssize_t *size_out)
+{
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT;
+    if (writable) {
+        flags |= PyBUF_WRITABLE;
+    }
+    if (PyObject_GetBuffer(obj, &buffer->view, flags) < 0) {
+        PyErr_Format(PyExc_TypeError,
+                     "%s: expected a contiguous%s float64 array", what,
+                     writable ? " writable" : "");
+        return NULL;
+    }
+    buffer->held = 1;
+    if (!is_double(&buffer->view)) {
+        PyErr_Format(PyExc_TypeError, "%s: expected float64 values", what);
+        return NULL;
+    }
+    Py_ssize_t count = buffer->view.len / (Py_ssize_t)sizeof(double);
+    if (size >= 0 && count != size) {
+        PyErr_Format(PyExc_ValueError, "%s: expected %zd values, got %zd",
+                     what, size, count);
+        return NULL;
+    }
+    if (size_out != NULL) {
+        *size_out = count;
+    }
+    return (double *)buffer->view.buf;
+}
+
+/* A rows × cols matrix of doubles with any strides, copied row-major into
+ * dst. */
+static int matrix(PyObject *obj, Py_ssize_t rows, Py_ssize_t cols,
+                  double *dst, const char *what)
+{
+    Py_buffer view;
+    if (PyObject_GetBuffer(obj, &view, PyBUF_RECORDS_RO) < 0) {
+        PyErr_Format(PyExc_TypeError, "%s: expected a float64 matrix", what);
+        return -1;
+    }
+    int ok = is_double(&view) && view.ndim == 2 && view.shape[0] == rows &&
+             view.shape[1] == cols;
+    if (!ok) {
+        PyErr_Format(PyExc_ValueError, "%s: expected a %zd x %zd float64 "
+                     "matrix", what, rows, cols);
+        PyBuffer_Release(&view);
+        return -1;
+    }
+    const char *base = (const char *)view.buf;
+    for (Py_ssize_t i = 0; i < rows; ++i) {
+        for (Py_ssize_t j = 0; j < cols; ++j) {
+            dst[i * cols + j] = *(const double *)(
+                base + i * view.strides[0] + j * view.strides[1]);
+        }
+    }
+    PyBuffer_Release(&view);
+    return 0;
+}
+
+static int all_finite_values(const double *x, Py_ssize_t n)
+{
+    for (Py_ssize_t i = 0; i < n; ++i) {
+        if (!isfinite(x[i])) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+static int check_count(Py_ssize_t nargs, Py_ssize_t expected,
+                       const char *name)
+{
+    if (nargs != expected) {
+        PyErr_Format(PyExc_TypeError, "%s takes %zd arguments, got %zd",
+                     name, expected, nargs);
+        return -1;
+    }
+    return 0;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Frames: 12 values, rotation row-major then position.                      */
+
+static int frame_is_valid(const double *f)
+{
+    const double tol = 1e-6;
+    if (!all_finite_values(f, 12)) {
+        return 0;
+    }
+    double a = f[0], b = f[1], c = f[2], d = f[3], e = f[4], g = f[5];
+    double h = f[6], i = f[7], k = f[8];
+    if (fabs(a * a + b * b + c * c - 1.0) > tol ||
+        fabs(d * d + e * e + g * g - 1.0) > tol ||
+        fabs(h * h + i * i + k * k - 1.0) > tol ||
+        fabs(a * d + b * e + c * g) > tol ||
+        fabs(a * h + b * i + c * k) > tol ||
+        fabs(d * h + e * i + g * k) > tol) {
+        return 0;
+    }
+    return a * (e * k - g * i) - b * (d * k - g * h) + c * (d * i - e * h) > 0;
+}
+
+/* The axis-angle vector of R (row-major 3×3), angle in [0, π], accurate near
+ * 0 and near π. */
+static void rotation_log(const double *R, double *w)
+{
+    double skew[3] = {0.5 * (R[7] - R[5]), 0.5 * (R[2] - R[6]),
+                      0.5 * (R[3] - R[1])};
+    double sin_angle = sqrt(skew[0] * skew[0] + skew[1] * skew[1] +
+                            skew[2] * skew[2]);
+    double cos_angle = 0.5 * (R[0] + R[4] + R[8] - 1.0);
+    double angle = atan2(sin_angle, cos_angle);
+    if (sin_angle < 1e-12 && cos_angle > 0) {
+        memcpy(w, skew, sizeof skew);
+        return;
+    }
+    if (sin_angle < 1e-12 || cos_angle < -0.9) {
+        /* Near a half-turn: R + Rᵀ = 2 cos I + 2 (1 − cos) a aᵀ; take the
+         * best-conditioned column of the symmetric part. */
+        double B[9];
+        for (int r = 0; r < 3; ++r) {
+            for (int c = 0; c < 3; ++c) {
+                B[3 * r + c] = 0.5 * (R[3 * r + c] + R[3 * c + r]) -
+                               (r == c ? cos_angle : 0.0);
+            }
+        }
+        int k = 0;
+        for (int j = 1; j < 3; ++j) {
+            if (B[4 * j] > B[4 * k]) {
+                k = j;
+            }
+        }
+        double axis[3] = {B[k], B[3 + k], B[6 + k]};
+        double norm = sqrt(axis[0] * axis[0] + axis[1] * axis[1] +
+                           axis[2] * axis[2]);
+        double sign = (axis[0] * skew[0] + axis[1] * skew[1] +
+                       axis[2] * skew[2]) < 0 ? -1.0 : 1.0;
+        for (int j = 0; j < 3; ++j) {
+            w[j] = sign * axis[j] / norm * angle;
+        }
+        return;
+    }
+    for (int j = 0; j < 3; ++j) {
+        w[j] = skew[j] * (angle / sin_angle);
+    }
+}
+
+/* frame_control(ref, cur, params, tolerance, vel_out) -> state
+ * params = (k_pv, v_m, k_pr); vel_out (6) may be None. */
+static PyObject *frame_control(PyObject *self, PyObject *const *args,
+                               Py_ssize_t nargs)
+{
+    if (check_count(nargs, 5, "frame_control") < 0) {
+        return NULL;
+    }
+    Buffer b[4] = {{{0}}};
+    PyObject *result = NULL;
+    const double *ref = vector(args[0], &b[0], 0, 12, "ref_frm", NULL);
+    const double *cur = ref ? vector(args[1], &b[1], 0, 12, "cur_frm", NULL)
+                            : NULL;
+    const double *p = cur ? vector(args[2], &b[2], 0, 3, "params", NULL)
+                          : NULL;
+    double tolerance = p ? PyFloat_AsDouble(args[3]) : 0.0;
+    double *vel = NULL;
+    if (p == NULL || PyErr_Occurred()) {
+        goto done;
+    }
+    if (args[4] != Py_None) {
+        vel = vector(args[4], &b[3], 1, 6, "vel", NULL);
+        if (vel == NULL) {
+            goto done;
+        }
+    }
+    double v[6] = {0.0};
+    double state = 0.0;
+    if (frame_is_valid(ref) && frame_is_valid(cur)) {
+        double k_pv = p[0], v_m = p[1], k_pr = p[2];
+        /* R = R_ref R_curᵀ */
+        double R[9];
+        for (int r = 0; r < 3; ++r) {
+            for (int c = 0; c < 3; ++c) {
+                R[3 * r + c] = ref[3 * r] * cur[3 * c] +
+                               ref[3 * r + 1] * cur[3 * c + 1] +
+                               ref[3 * r + 2] * cur[3 * c + 2];
+            }
+        }
+        double w[3];
+        rotation_log(R, w);
+        double e[6] = {ref[9] - cur[9], ref[10] - cur[10], ref[11] - cur[11],
+                       k_pr * w[0], k_pr * w[1], k_pr * w[2]};
+        double norm = 0.0;
+        for (int j = 0; j < 6; ++j) {
+            norm += e[j] * e[j];
+        }
+        norm = sqrt(norm);
+        /* v = e / k_pv, scaled to v_m when faster. */
+        double gain = 1.0 / k_pv;
+        if (norm * gain > v_m) {
+            gain = v_m / norm;
+        }
+        for (int j = 0; j < 3; ++j) {
+            v[j] = e[j] * gain;
+            v[3 + j] = w[j] * gain;
+        }
+        state = norm <= tolerance ? 1.0 : 0.0;
+    }
+    if (vel != NULL) {
+        memcpy(vel, v, sizeof v);
+    }
+    result = PyFloat_FromDouble(state);
+done:
+    release(b, 4);
+    return result;
+}
+
+/* compose_frame(T, frame_in, out): out = T ∘ frame_in. */
+static PyObject *compose_frame(PyObject *self, PyObject *const *args,
+                               Py_ssize_t nargs)
+{
+    if (check_count(nargs, 3, "compose_frame") < 0) {
+        return NULL;
+    }
+    Buffer b[3] = {{{0}}};
+    PyObject *result = NULL;
+    const double *T = vector(args[0], &b[0], 0, 12, "trans", NULL);
+    const double *in = T ? vector(args[1], &b[1], 0, 12, "in", NULL) : NULL;
+    double *out = in ? vector(args[2], &b[2], 1, 12, "out", NULL) : NULL;
+    if (out != NULL) {
+        double f[12];
+        for (int r = 0; r < 3; ++r) {
+            for (int c = 0; c < 3; ++c) {
+                f[3 * r + c] = T[3 * r] * in[c] + T[3 * r + 1] * in[3 + c] +
+                               T[3 * r + 2] * in[6 + c];
+            }
+            f[9 + r] = T[3 * r] * in[9] + T[3 * r + 1] * in[10] +
+                       T[3 * r + 2] * in[11] + T[9 + r];
+        }
+        memcpy(out, f, sizeof f);
+        Py_INCREF(Py_None);
+        result = Py_None;
+    }
+    release(b, 3);
+    return result;
+}
+
+/* jacobian_rows(T, vel, jacob, out): row i of out (6 × (n+1)) is
+ * [vel_i, (diag(R, R) J)_i], R the rotation of T, J the 6 × n jacob. */
+static PyObject *jacobian_rows(PyObject *self, PyObject *const *args,
+                               Py_ssize_t nargs)
+{
+    if (check_count(nargs, 4, "jacobian_rows") < 0) {
+        return NULL;
+    }
+    Buffer b[4] = {{{0}}};
+    PyObject *result = NULL;
+    Py_ssize_t size = 0;
+    const double *T = vector(args[0], &b[0], 0, 12, "trans", NULL);
+    const double *vel = T ? vector(args[1], &b[1], 0, 6, "vel", NULL) : NULL;
+    const double *J = vel ? vector(args[2], &b[2], 0, -1, "jacob", &size)
+                          : NULL;
+    Py_ssize_t n = size / 6;
+    double *out = J ? vector(args[3], &b[3], 1, 6 * (n + 1), "y_jacob", NULL)
+                    : NULL;
+    if (out != NULL) {
+        for (int block = 0; block < 2; ++block) {
+            const double *Jb = J + 3 * block * n;
+            for (int r = 0; r < 3; ++r) {
+                double *row = out + (3 * block + r) * (n + 1);
+                row[0] = vel[3 * block + r];
+                for (Py_ssize_t c = 0; c < n; ++c) {
+                    row[1 + c] = T[3 * r] * Jb[c] + T[3 * r + 1] * Jb[n + c] +
+                                 T[3 * r + 2] * Jb[2 * n + c];
+                }
+            }
+        }
+        Py_INCREF(Py_None);
+        result = Py_None;
+    }
+    release(b, 4);
+    return result;
+}
+
+/* tool_kinematics(X_BF, J_BT, tool, frame_out, jacob_out): the tool frame
+ * (mm) from the flange pose X_BF (3 × 4, m) and the tool (12, mm); the wire
+ * Jacobian [v (mm/s); ω] from Drake's J_BT (6 × n, [ω; v], m/s). */
+static PyObject *tool_kinematics(PyObject *self, PyObject *const *args,
+                                 Py_ssize_t nargs)
+{
+    if (check_count(nargs, 5, "tool_kinematics") < 0) {
+        return NULL;
+    }
+    Buffer b[3] = {{{0}}};
+    PyObject *result = NULL;
+    double X[12];
+    Py_ssize_t size = 0;
+    const double *tool = vector(args[2], &b[0], 0, 12, "tool", NULL);
+    double *frame = tool ? vector(args[3], &b[1], 1, 12, "frame", NULL)
+                         : NULL;
+    double *jacob = frame ? vector(args[4], &b[2], 1, -1, "jacob", &size)
+                          : NULL;
+    Py_ssize_t n = size / 6;
+    double *J = NULL;
+    if (jacob == NULL || matrix(args[0], 3, 4, X, "X_BF") < 0) {
+        goto done;
+    }
+    J = malloc(sizeof(double) * 6 * (size_t)(n > 0 ? n : 1));
+    if (J == NULL) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    if (matrix(args[1], 6, n, J, "J_BT") < 0) {
+        goto done;
+    }
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) {
+            frame[3 * r + c] = X[4 * r] * tool[c] + X[4 * r + 1] * tool[3 + c] +
+                               X[4 * r + 2] * tool[6 + c];
+        }
+        frame[9 + r] = X[4 * r + 3] * 1000.0 + X[4 * r] * tool[9] +
+                       X[4 * r + 1] * tool[10] + X[4 * r + 2] * tool[11];
+    }
+    for (Py_ssize_t i = 0; i < 3 * n; ++i) {
+        jacob[i] = J[3 * n + i] * 1000.0;
+        jacob[3 * n + i] = J[i];
+    }
+    Py_INCREF(Py_None);
+    result = Py_None;
+done:
+    free(J);
+    release(b, 3);
+    return result;
+}
+
+/* ------------------------------------------------------------------------ */
+/* Mixer and joint integration                                               */
+
+/* weight_rows(out, first_row, columns, weights, rows_in): rows first_row …
+ * of out (columns wide) become rows_in's rows times their weights; rows_in
+ * None, or all weights zero, gives zero rows. */
+static PyObject *weight_rows(PyObject *self, PyObject *const *args,
+                             Py_ssize_t nargs)
+{
+    if (check_count(nargs, 5, "weight_rows") < 0) {
+        return NULL;
+    }
+    Buffer b[3] = {{{0}}};
+    PyObject *result = NULL;
+    Py_ssize_t out_size = 0, rows = 0;
+    double *out = vector(args[0], &b[0], 1, -1, "out", &out_size);
+    Py_ssize_t first = out ? PyLong_AsSsize_t(args[1]) : 0;
+    Py_ssize_t cols = out ? PyLong_AsSsize_t(args[2]) : 0;
+    const double *w = (out && !PyErr_Occurred())
+        ? vector(args[3], &b[1], 0, -1, "weights", &rows) : NULL;
+    const double *in = NULL;
+    if (w == NULL) {
+        goto done;
+    }
+    if (first < 0 || cols < 1 || (first + rows) * cols > out_size) {
+        PyErr_Format(PyExc_ValueError, "weight_rows: %zd rows of %zd values "
+                     "do not fit at row %zd of %zd values", rows, cols,
+                     first, out_size);
+        goto done;
+    }
+    if (args[4] != Py_None) {
+        in = vector(args[4], &b[2], 0, rows * cols, "rows", NULL);
+        if (in == NULL) {
+            goto done;
+        }
+    }
+    int any = 0;
+    for (Py_ssize_t i = 0; i < rows; ++i) {
+        any |= w[i] != 0.0;
+    }
+    double *block = out + first * cols;
+    if (in == NULL || !any) {
+        memset(block, 0, sizeof(double) * rows * cols);
+    } else {
+        for (Py_ssize_t i = 0; i < rows; ++i) {
+            for (Py_ssize_t j = 0; j < cols; ++j) {
+                block[i * cols + j] = in[i * cols + j] * w[i];
+            }
+        }
+    }
+    Py_INCREF(Py_None);
+    result = Py_None;
+done:
+    release(b, 3);
+    return result;
+}
+
+/* The fastest speed from which a joint, slowing by a·dt per step, stops
+ * within distance (see pa10.stopping_speed). */
+static double stopping_speed(double distance, double a, double dt)
+{
+    double speed_step = a * dt;
+    double D = (distance > 0.0 ? distance : 0.0) / (speed_step * dt);
+    double n = floor(sqrt(0.25 + 2.0 * D) - 0.5);
+    return speed_step * (D + 0.5 * n * (n + 1.0)) / (n + 1.0);
+}
+
+/* integrate_joints(q, v_applied, vel, q_max, v_max, a_max, dt, q_next,
+ * v_next): one step of vel_7dof's integrator; a_max may be None. */
+static PyObject *integrate_joints(PyObject *self, PyObject *const *args,
+                                  Py_ssize_t nargs)
+{
+    if (check_count(nargs, 9, "integrate_joints") < 0) {
+        return NULL;
+    }
+    Buffer b[8] = {{{0}}};
+    PyObject *result = NULL;
+    Py_ssize_t n = 0;
+    const double *v_in = vector(args[2], &b[0], 0, -1, "vel", &n);
+    const double *q_now = v_in ? vector(args[0], &b[1], 0, n, "q", NULL)
+                               : NULL;
+    const double *v_now = q_now
+        ? vector(args[1], &b[2], 0, n, "v_applied", NULL) : NULL;
+    const double *q_max = v_now ? vector(args[3], &b[3], 0, n, "q_max", NULL)
+                                : NULL;
+    const double *v_max = q_max ? vector(args[4], &b[4], 0, n, "v_max", NULL)
+                                : NULL;
+    const double *a_max = NULL;
+    if (v_max == NULL) {
+        goto done;
+    }
+    if (args[5] != Py_None) {
+        a_max = vector(args[5], &b[5], 0, n, "a_max", NULL);
+        if (a_max == NULL) {
+            goto done;
+        }
+    }
+    double dt = PyFloat_AsDouble(args[6]);
+    double *q_next = PyErr_Occurred()
+        ? NULL : vector(args[7], &b[6], 1, n, "q_next", NULL);
+    double *v_next = q_next ? vector(args[8], &b[7], 1, n, "v_next", NULL)
+                            : NULL;
+    if (v_next == NULL) {
+        goto done;
+    }
+    /* A command holding NaN or inf is zero: the arm holds still. */
+    int finite = all_finite_values(v_in, n);
+    for (Py_ssize_t i = 0; i < n; ++i) {
+        double q = q_now[i];
+        double v = finite ? v_in[i] : 0.0;
+        v = fmin(fmax(v, -v_max[i]), v_max[i]);
+        if (a_max != NULL) {
+            double dv = a_max[i] * dt;
+            v = fmin(fmax(v, v_now[i] - dv), v_now[i] + dv);
+            v = fmin(v, stopping_speed(q_max[i] - q, a_max[i], dt));
+            v = fmax(v, -stopping_speed(q_max[i] + q, a_max[i], dt));
+        }
+        /* A start outside narrowed limits may stay, never move outward. */
+        double q_new = fmin(fmax(q + dt * v, fmin(-q_max[i], q)),
+                            fmax(q_max[i], q));
+        v_next[i] = (q_new - q) * (1.0 / dt);
+        q_next[i] = q_new;
+    }
+    Py_INCREF(Py_None);
+    result = Py_None;
+done:
+    release(b, 8);
+    return result;
+}
+
+/* ------------------------------------------------------------------------ */
+/* jinv: damped least squares through the eigen decomposition of the Gram   */
+/* matrix of the smaller side.                                               */
+
+/* Eigenvalues w and eigenvectors (columns of v) of the symmetric k × k
+ * row-major a (destroyed), by cyclic Jacobi rotations: accurate to the
+ * rounding of a, about 6 sweeps for k = 7. */
+static void symmetric_eigen(double *a, int k, double *w, double *v)
+{
+    for (int i = 0; i < k * k; ++i) {
+        v[i] = 0.0;
+    }
+    for (int i = 0; i < k; ++i) {
+        v[i * k + i] = 1.0;
+    }
+    for (int sweep = 0; sweep < 50; ++sweep) {
+        double off = 0.0, diagonal = 0.0;
+        for (int p = 0; p < k; ++p) {
+            diagonal += a[p * k + p] * a[p * k + p];
+            for (int q = p + 1; q < k; ++q) {
+                off += a[p * k + q] * a[p * k + q];
+            }
+        }
+        if (off <= 1e-30 * diagonal || off == 0.0) {
+            break;
+        }
+        for (int p = 0; p < k - 1; ++p) {
+            for (int q = p + 1; q < k; ++q) {
+                double apq = a[p * k + q];
+                if (apq == 0.0) {
+                    continue;
+                }
+                double theta = (a[q * k + q] - a[p * k + p]) / (2.0 * apq);
+                double t = (theta >= 0 ? 1.0 : -1.0) /
+                           (fabs(theta) + sqrt(theta * theta + 1.0));
+                double c = 1.0 / sqrt(t * t + 1.0), s = t * c;
+                for (int r = 0; r < k; ++r) {
+                    double arp = a[r * k + p], arq = a[r * k + q];
+                    a[r * k + p] = c * arp - s * arq;
+                    a[r * k + q] = s * arp + c * arq;
+                }
+                for (int r = 0; r < k; ++r) {
+                    double apr = a[p * k + r], aqr = a[q * k + r];
+                    a[p * k + r] = c * apr - s * aqr;
+                    a[q * k + r] = s * apr + c * aqr;
+                }
+                a[p * k + q] = a[q * k + p] = 0.0;
+                for (int r = 0; r < k; ++r) {
+                    double vrp = v[r * k + p], vrq = v[r * k + q];
+                    v[r * k + p] = c * vrp - s * vrq;
+                    v[r * k + q] = s * vrp + c * vrq;
+                }
+            }
+        }
+    }
+    for (int i = 0; i < k; ++i) {
+        w[i] = a[i * k + i];
+    }
+}
+
+typedef struct {
+    double inverse_threshold_sq;
+    double max_damping_sq;
+    double *scratch;  /* room for the Gram matrix, its eigenvectors and
+                         three vectors, at n = the larger side */
+} Damping;
+
+static double damping_sq(const Damping *d, double sigma_sq)
+{
+    double x = 1.0 - sigma_sq * d->inverse_threshold_sq;
+    return x > 0.0 ? d->max_damping_sq * x : 0.0;
+}
+
+/* Rows of a row-major table with a b column: row i is [b_i, A_i]. */
+typedef struct {
+    const double *data;
+    int rows, n;
+} Rows;
+
+#define ROW_A(t, i) ((t).data + (size_t)(i) * ((t).n + 1) + 1)
+#define ROW_B(t, i) ((t).data[(size_t)(i) * ((t).n + 1)])
+
+/* q̇ minimising |A q̇ − b|² + Σ λ_i² along each singular direction; the
+ * squared singular values and dampings, descending, into sigma_sq and
+ * damping (min(m, n) each, when not NULL); with basis, its columns (n × r,
+ * r into *rank) an orthonormal basis of A's row space. */
+static void damped_solve(const Damping *d, Rows t, double *qdot,
+                         double *sigma_sq, double *damping, double *basis,
+                         int *rank)
+{
+    int m = t.rows, n = t.n, k = m <= n ? m : n;
+    double *G = d->scratch, *E = G + n * n, *w = E + n * n;
+    double *coef = w + n, *y = coef + n;
+    if (m <= n) {
+        /* A Aᵀ = U Σ² Uᵀ; q̇ = Aᵀ U diag(1/(σ² + λ²)) Uᵀ b. */
+        for (int i = 0; i < m; ++i) {
+            for (int j = 0; j <= i; ++j) {
+                double s = 0.0;
+                const double *ai = ROW_A(t, i), *aj = ROW_A(t, j);
+                for (int c = 0; c < n; ++c) {
+                    s += ai[c] * aj[c];
+                }
+                G[i * m + j] = G[j * m + i] = s;
+            }
+        }
+    } else {
+        /* AᵀA = V Σ² Vᵀ; q̇ = V diag(1/(σ² + λ²)) Vᵀ Aᵀ b. */
+        for (int i = 0; i < n * n; ++i) {
+            G[i] = 0.0;
+        }
+        for (int r = 0; r < m; ++r) {
+            const double *a = ROW_A(t, r);
+            for (int i = 0; i < n; ++i) {
+                for (int j = 0; j <= i; ++j) {
+                    G[i * n + j] += a[i] * a[j];
+                }
+            }
+        }
+        for (int i = 0; i < n; ++i) {
+            for (int j = 0; j < i; ++j) {
+                G[j * n + i] = G[i * n + j];
+            }
+        }
+    }
+    symmetric_eigen(G, k, w, E);
+    /* The right-hand side in the eigenbasis: Uᵀ b, or Vᵀ Aᵀ b. */
+    if (m <= n) {
+        for (int i = 0; i < m; ++i) {
+            y[i] = ROW_B(t, i);
+        }
+    } else {
+        for (int c = 0; c < n; ++c) {
+            y[c] = 0.0;
+        }
+        for (int r = 0; r < m; ++r) {
+            const double *a = ROW_A(t, r);
+            for (int c = 0; c < n; ++c) {
+                y[c] += a[c] * ROW_B(t, r);
+            }
+        }
+    }
+    double largest = 1.0;
+    for (int j = 0; j < k; ++j) {
+        w[j] = w[j] > 0.0 ? w[j] : 0.0;
+        largest = w[j] > largest ? w[j] : largest;
+    }
+    for (int j = 0; j < k; ++j) {
+        double s = 0.0;
+        for (int i = 0; i < k; ++i) {
+            s += E[i * k + j] * y[i];
+        }
+        coef[j] = s / (w[j] + damping_sq(d, w[j]));
+    }
+    for (int c = 0; c < n; ++c) {
+        qdot[c] = 0.0;
+    }
+    if (m <= n) {
+        for (int i = 0; i < m; ++i) {
+            double s = 0.0;
+            for (int j = 0; j < k; ++j) {
+                s += E[i * k + j] * coef[j];
+            }
+            const double *a = ROW_A(t, i);
+            for (int c = 0; c < n; ++c) {
+                qdot[c] += a[c] * s;
+            }
+        }
+    } else {
+        for (int c = 0; c < n; ++c) {
+            double s = 0.0;
+            for (int j = 0; j < k; ++j) {
+                s += E[c * k + j] * coef[j];
+            }
+            qdot[c] = s;
+        }
+    }
+    if (basis != NULL) {
+        int r = 0;
+        for (int j = 0; j < k; ++j) {
+            if (!(w[j] > 1e-12 * largest)) {
+                continue;
+            }
+            double inverse_sigma = 1.0 / sqrt(w[j]);
+            for (int c = 0; c < n; ++c) {
+                double s = 0.0;
+                if (m <= n) {
+                    for (int i = 0; i < m; ++i) {
+                        s += ROW_A(t, i)[c] * E[i * k + j];
+                    }
+                    s *= inverse_sigma;
+                } else {
+                    s = E[c * k + j];
+                }
+                basis[c * n + r] = s;
+            }
+            ++r;
+        }
+        *rank = r;
+    }
+    if (sigma_sq != NULL) {
+        /* Descending, by selection: k ≤ n is small. */
+        for (int i = 0; i < k; ++i) {
+            int best = i;
+            for (int j = i + 1; j < k; ++j) {
+                if (w[j] > w[best]) {
+                    best = j;
+                }
+            }
+            double tmp = w[i];
+            w[i] = w[best];
+            w[best] = tmp;
+            sigma_sq[i] = w[i];
+            damping[i] = damping_sq(d, w[i]);
+        }
+    }
+}
+
+/* Copies the rows of src (scaled by their row scale) that are not all zero
+ * into dst; returns how many. */
+static int active_rows(const double *src, const double *scale, int first,
+                       int count, int n, double *dst)
+{
+    int kept = 0;
+    for (int i = first; i < first + count; ++i) {
+        const double *row = src + (size_t)i * (n + 1);
+        int any = 0;
+        for (int c = 0; c <= n; ++c) {
+            any |= row[c] != 0.0;
+        }
+        if (!any) {
+            continue;
+        }
+        double *out = dst + (size_t)kept * (n + 1);
+        for (int c = 0; c <= n; ++c) {
+            out[c] = row[c] * scale[i];
+        }
+        ++kept;
+    }
+    return kept;
+}
+
+/* jinv_solve(table, row_scale, inverse_limits, inverse_threshold_sq,
+ *            max_damping_sq, primary_rows, qdot_out, spectrum_out)
+ *   -> (velocity_scale, count)
+ * table: rows × (n+1) of [b_i, A_i]; rows before primary_rows are the
+ * primary task, the others are solved in its null space (primary_rows =
+ * rows: one weighted task). spectrum_out (2n, or None) receives the primary
+ * task's squared singular values then dampings, descending, zero-padded;
+ * count is how many there are, or -1 on a non-finite table (q̇ = 0). */
+static PyObject *jinv_solve(PyObject *self, PyObject *const *args,
+                            Py_ssize_t nargs)
+{
+    if (check_count(nargs, 8, "jinv_solve") < 0) {
+        return NULL;
+    }
+    Buffer b[5] = {{{0}}};
+    PyObject *result = NULL;
+    double *work = NULL;
+    Py_ssize_t rows = 0, n = 0;
+    const double *scale = vector(args[1], &b[1], 0, -1, "row_scale", &rows);
+    const double *inverse_limits = scale
+        ? vector(args[2], &b[2], 0, -1, "inverse_limits", &n) : NULL;
+    const double *table = inverse_limits
+        ? vector(args[0], &b[0], 0, rows * (n + 1), "y_jacob", NULL) : NULL;
+    if (table == NULL) {
+        goto done;
+    }
+    Damping d;
+    d.inverse_threshold_sq = PyFloat_AsDouble(args[3]);
+    d.max_damping_sq = PyFloat_AsDouble(args[4]);
+    Py_ssize_t primary_rows = PyLong_AsSsize_t(args[5]);
+    if (PyErr_Occurred()) {
+        goto done;
+    }
+    if (primary_rows < 1 || primary_rows > rows) {
+        PyErr_Format(PyExc_ValueError, "jinv_solve: primary_rows must be in "
+                     "[1, %zd], got %zd", rows, primary_rows);
+        goto done;
+    }
+    double *qdot = vector(args[6], &b[3], 1, n, "vel", NULL);
+    double *spectrum = NULL;
+    if (qdot == NULL) {
+        goto done;
+    }
+    if (args[7] != Py_None) {
+        spectrum = vector(args[7], &b[4], 1, 2 * n, "spectrum", NULL);
+        if (spectrum == NULL) {
+            goto done;
+        }
+        memset(spectrum, 0, sizeof(double) * 2 * n);
+    }
+    if (!all_finite_values(table, rows * (n + 1))) {
+        memset(qdot, 0, sizeof(double) * n);
+        result = Py_BuildValue("(di)", 0.0, -1);
+        goto done;
+    }
+    size_t big = (size_t)(rows > n ? rows : n);
+    size_t table_size = (size_t)rows * (n + 1);
+    work = malloc(sizeof(double) *
+                  (2 * table_size + 2 * big * big + 6 * big + 2 * n * n));
+    if (work == NULL) {
+        PyErr_NoMemory();
+        goto done;
+    }
+    double *primary = work, *secondary = primary + table_size;
+    double *basis = secondary + table_size, *z = basis + n * n;
+    double *residual = z + n;
+    d.scratch = residual + big;
+    Rows first = {primary, active_rows(table, scale, 0, (int)primary_rows,
+                                       (int)n, primary), (int)n};
+    Rows rest = {secondary, active_rows(table, scale, (int)primary_rows,
+                                        (int)(rows - primary_rows), (int)n,
+                                        secondary), (int)n};
+    int count = 0;
+    memset(qdot, 0, sizeof(double) * n);
+    if (first.rows > 0) {
+        int rank = 0;
+        count = first.rows < n ? first.rows : (int)n;
+        damped_solve(&d, first, qdot, spectrum, spectrum ? spectrum + n : NULL,
+                     rest.rows > 0 ? basis : NULL, &rank);
+        if (rest.rows > 0) {
+            /* The secondary rows, after what the primary motion already
+             * does, projected onto N = I − V Vᵀ and solved there. */
+            double *projected = (double *)rest.data;
+            for (int i = 0; i < rest.rows; ++i) {
+                double *row = projected + (size_t)i * (n + 1);
+                double *a = row + 1;
+                double done_already = 0.0;
+                for (int c = 0; c < n; ++c) {
+                    done_already += a[c] * qdot[c];
+                }
+                row[0] -= done_already;
+                for (int j = 0; j < rank; ++j) {
+                    double s = 0.0;
+                    for (int c = 0; c < n; ++c) {
+                        s += a[c] * basis[c * n + j];
+                    }
+                    residual[j] = s;
+                }
+                for (int c = 0; c < n; ++c) {
+                    double s = 0.0;
+                    for (int j = 0; j < rank; ++j) {
+                        s += residual[j] * basis[c * n + j];
+                    }
+                    a[c] -= s;
+                }
+            }
+            damped_solve(&d, rest, z, NULL, NULL, NULL, NULL);
+            for (int j = 0; j < rank; ++j) {
+                double s = 0.0;
+                for (int c = 0; c < n; ++c) {
+                    s += basis[c * n + j] * z[c];
+                }
+                residual[j] = s;
+            }
+            for (int c = 0; c < n; ++c) {
+                double s = 0.0;
+                for (int j = 0; j < rank; ++j) {
+                    s += basis[c * n + j] * residual[j];
+                }
+                qdot[c] += z[c] - s;
+            }
+        }
+    }
+    /* Scaled down, direction kept, until every joint is within its limit. */
+    double ratio = 0.0;
+    for (int c = 0; c < n; ++c) {
+        double r = fabs(qdot[c]) * inverse_limits[c];
+        ratio = r > ratio ? r : ratio;
+    }
+    double velocity_scale = 1.0;
+    if (ratio > 1.0) {
+        velocity_scale = 1.0 / ratio;
+        for (int c = 0; c < n; ++c) {
+            qdot[c] *= velocity_scale;
+        }
+    }
+    result = Py_BuildValue("(di)", velocity_scale, count);
+done:
+    free(work);
+    release(b, 5);
+    return result;
+}
+
+static PyObject *all_finite(PyObject *self, PyObject *const *args,
+                            Py_ssize_t nargs)
+{
+    if (check_count(nargs, 1, "all_finite") < 0) {
+        return NULL;
+    }
+    Buffer b[1] = {{{0}}};
+    Py_ssize_t n = 0;
+    const double *x = vector(args[0], &b[0], 0, -1, "values", &n);
+    PyObject *result = NULL;
+    if (x != NULL) {
+        result = PyBool_FromLong(all_finite_values(x, n));
+    }
+    release(b, 1);
+    return result;
+}
+
+static PyObject *any_nonzero(PyObject *self, PyObject *const *args,
+                             Py_ssize_t nargs)
+{
+    if (check_count(nargs, 1, "any_nonzero") < 0) {
+        return NULL;
+    }
+    Buffer b[1] = {{{0}}};
+    Py_ssize_t n = 0;
+    const double *x = vector(args[0], &b[0], 0, -1, "values", &n);
+    PyObject *result = NULL;
+    if (x != NULL) {
+        int any = 0;
+        for (Py_ssize_t i = 0; i < n; ++i) {
+            any |= x[i] != 0.0;
+        }
+        result = PyBool_FromLong(any);
+    }
+    release(b, 1);
+    return result;
+}
+
+static PyMethodDef methods[] = {
+    {"any_nonzero", (PyCFunction)(void (*)(void))any_nonzero, METH_FASTCALL,
+     "any_nonzero(values) -> True if a value is not zero."},
+    {"all_finite", (PyCFunction)(void (*)(void))all_finite, METH_FASTCALL,
+     "all_finite(values) -> True if every value is finite."},
+    {"frame_control", (PyCFunction)(void (*)(void))frame_control,
+     METH_FASTCALL,
+     "frame_control(ref, cur, params, tolerance, vel_out) -> state"},
+    {"compose_frame", (PyCFunction)(void (*)(void))compose_frame,
+     METH_FASTCALL, "compose_frame(T, frame_in, out): out = T o frame_in."},
+    {"jacobian_rows", (PyCFunction)(void (*)(void))jacobian_rows,
+     METH_FASTCALL, "jacobian_rows(T, vel, jacob, out)"},
+    {"tool_kinematics", (PyCFunction)(void (*)(void))tool_kinematics,
+     METH_FASTCALL, "tool_kinematics(X_BF, J_BT, tool, frame_out, jacob_out)"},
+    {"weight_rows", (PyCFunction)(void (*)(void))weight_rows, METH_FASTCALL,
+     "weight_rows(out, first_row, columns, weights, rows_in)"},
+    {"integrate_joints", (PyCFunction)(void (*)(void))integrate_joints,
+     METH_FASTCALL, "integrate_joints(q, v_applied, vel, q_max, v_max, a_max, dt, q_next, "
+     "v_next)"},
+    {"jinv_solve", (PyCFunction)(void (*)(void))jinv_solve, METH_FASTCALL,
+     "jinv_solve(table, row_scale, inverse_limits, inverse_threshold_sq, "
+     "max_damping_sq, primary_rows, qdot_out, spectrum_out) -> (scale, "
+     "count)"},
+    {NULL, NULL, 0, NULL},
+};
+
+static struct PyModuleDef module = {
+    PyModuleDef_HEAD_INIT, "pa10drake._kernels",
+    "The per-step arithmetic of the RMRC systems, compiled.", -1, methods,
+};
+
+PyMODINIT_FUNC PyInit__kernels(void)
+{
+    return PyModule_Create(&module);
+}
