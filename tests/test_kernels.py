@@ -1,0 +1,244 @@
+"""The compiled per-step arithmetic (pa10drake._kernels) against independent
+numpy and Drake computations, over sizes and cases the diagram alone does
+not reach (other joint counts, up to m_max rows, rank-deficient tasks,
+half-turn rotation errors, starts outside narrowed limits), and its refusals
+of wrong buffers."""
+
+import numpy as np
+import pytest
+
+from pydrake.common.eigen_geometry import AngleAxis
+from pydrake.math import RollPitchYaw, RotationMatrix
+
+from pa10drake import _kernels
+from pa10drake.pa10 import ACCELERATION_LIMITS, POSITION_LIMITS, \
+    VELOCITY_LIMITS, stopping_speed
+from pa10drake.systems import JacobianInverse
+
+THRESHOLD, MAX_DAMPING = 20.0, 20.0
+
+
+# ------------------------------------------------------------------ jinv --
+
+def svd_damped_solve(A, b):
+    """Damped least squares through numpy's SVD: σ/(σ² + λ²) per direction,
+    λ² = λ_max² (1 − σ²/σ₀²) below σ₀."""
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    damping = MAX_DAMPING ** 2 * np.maximum(0.0, 1.0 - s ** 2 / THRESHOLD ** 2)
+    qdot = Vt.T @ (s / (s ** 2 + damping) * (U.T @ b))
+    keep = s ** 2 > 1e-12 * max(s.max() ** 2, 1.0)
+    return qdot, s, damping, Vt[keep]
+
+
+def reference_jinv(table, row_scale, limits, primary_rows):
+    """The documented jinv, written with numpy's SVD: weighted (all rows
+    primary) or strict (the rest solved in the primary null space)."""
+    scaled = table * row_scale[:, None]
+    primary = scaled[:primary_rows][scaled[:primary_rows].any(axis=1)]
+    secondary = scaled[primary_rows:][scaled[primary_rows:].any(axis=1)]
+    n = table.shape[1] - 1
+    if not len(primary):
+        return np.zeros(n), np.zeros(0)
+    qdot, sigma, _, basis = svd_damped_solve(primary[:, 1:], primary[:, 0])
+    if len(secondary):
+        A2 = secondary[:, 1:]
+        residual = secondary[:, 0] - A2 @ qdot
+        z, _, _, _ = svd_damped_solve(A2 - (A2 @ basis.T) @ basis, residual)
+        qdot = qdot + z - basis.T @ (basis @ z)
+    ratio = np.max(np.abs(qdot) / limits)
+    return (qdot / ratio if ratio > 1 else qdot), sigma
+
+
+def random_table(rng, rows, n, zero_rows=0, rank=None):
+    A = rng.normal(size=(rows, n)) * rng.choice([1.0, 300.0], size=(rows, 1))
+    if rank is not None:  # rows that are combinations of `rank` rows
+        A = rng.normal(size=(rows, rank)) @ A[:rank]
+    b = rng.normal(size=rows) * 5.0
+    table = np.c_[b, A]
+    table[rng.choice(rows, size=zero_rows, replace=False)] = 0.0
+    return table
+
+
+CASES = [  # rows, n, zero rows, rank, primary rows (rows: weighted)
+    (1, 7, 0, None, 1), (6, 7, 0, None, 6), (13, 7, 7, None, 13),
+    (13, 7, 0, None, 13), (7, 7, 0, None, 7), (40, 7, 5, None, 40),
+    (100, 7, 0, None, 100), (6, 7, 0, 4, 6), (4, 3, 0, None, 4),
+    (12, 9, 2, None, 12), (20, 15, 0, 8, 20),
+    (13, 7, 0, None, 6), (13, 7, 3, None, 6), (10, 7, 0, 3, 3),
+    (100, 7, 20, None, 6), (9, 9, 0, None, 4), (6, 7, 0, 4, 4),
+]
+
+
+@pytest.mark.parametrize("rows, n, zero_rows, rank, primary_rows", CASES)
+def test_jinv_solve_matches_numpy_svd(rows, n, zero_rows, rank,
+                                      primary_rows):
+    rng = np.random.default_rng(rows * 100 + n + primary_rows)
+    limits = rng.uniform(0.5, 3.0, n)
+    for _ in range(20):
+        table = random_table(rng, rows, n, zero_rows, rank)
+        row_scale = rng.choice([1.0, 200.0], size=rows)
+        expected, sigma = reference_jinv(table, row_scale, limits,
+                                         primary_rows)
+        qdot = np.empty(n)
+        spectrum = np.empty(2 * n)
+        scale, count = _kernels.jinv_solve(
+            table.ravel(), row_scale, 1.0 / limits, THRESHOLD ** -2,
+            MAX_DAMPING ** 2, primary_rows, qdot, spectrum)
+        # The Gram matrix squares the condition number: where singular
+        # values are exactly zero (rank-deficient tasks), their directions
+        # come out at √ε·σ_max instead, a part in 10⁵ of the damped answer.
+        tolerance = 1e-7 if rank is None else 1e-5
+        assert np.linalg.norm(qdot - expected) <= tolerance * np.linalg.norm(
+            expected)
+        assert count == min(len(sigma), n)
+        np.testing.assert_allclose(np.sqrt(spectrum[:count]), sigma[:count],
+                                   rtol=1e-8, atol=1e-7 * sigma.max())
+        assert np.all(spectrum[count:n] == 0.0)
+        ratio = np.max(np.abs(qdot / scale) / limits)
+        assert scale == pytest.approx(min(1.0, 1.0 / ratio), rel=1e-12)
+
+
+def test_jinv_solve_near_singular_is_accurate_and_damped():
+    # Singular values from 1e4 down to 1e-3: the eigen solve of the Gram
+    # matrix keeps the small ones to the rounding of the large.
+    rng = np.random.default_rng(3)
+    U, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    V, _ = np.linalg.qr(rng.normal(size=(7, 7)))
+    sigma = np.array([1e4, 3e3, 500.0, 40.0, 5.0, 1e-3])
+    A = U @ np.diag(sigma) @ V[:6]
+    table = np.c_[rng.normal(size=6), A]
+    expected, _ = reference_jinv(table, np.ones(6), np.full(7, 1e9), 6)
+    qdot, spectrum = np.empty(7), np.empty(14)
+    _kernels.jinv_solve(table.ravel(), np.ones(6), np.full(7, 1e-9),
+                        THRESHOLD ** -2, MAX_DAMPING ** 2, 6, qdot, spectrum)
+    np.testing.assert_allclose(qdot, expected, rtol=1e-9)
+    np.testing.assert_allclose(np.sqrt(spectrum[:5]), sigma[:5], rtol=1e-9)
+    assert np.sqrt(spectrum[5]) < 1e-2
+    # The direction of σ = 1e-3 is damped to nearly nothing: bounded.
+    assert np.abs(qdot).max() < 1.0
+
+
+def test_jinv_solve_nonfinite_table_gives_zero_and_a_fault():
+    table = np.zeros((6, 8))
+    table[2, 3] = np.nan
+    qdot = np.ones(7)
+    scale, count = _kernels.jinv_solve(
+        table.ravel(), np.ones(6), 1.0 / VELOCITY_LIMITS, 1.0, 1.0, 6, qdot,
+        None)
+    assert (scale, count) == (0.0, -1)
+    assert np.all(qdot == 0.0)
+
+
+def test_jacobian_inverse_uses_the_strict_kernel_path():
+    rng = np.random.default_rng(5)
+    jinv = JacobianInverse(priority="strict")
+    table = random_table(rng, 13, 7)
+    expected, _ = reference_jinv(table, jinv._row_scale, VELOCITY_LIMITS, 6)
+    np.testing.assert_allclose(jinv.solve(table.ravel()), expected,
+                               rtol=1e-8)
+
+
+# -------------------------------------------------------------- frm_ctrl --
+
+def rotation(rpy):
+    return RollPitchYaw(rpy).ToRotationMatrix().matrix()
+
+
+def drake_log(R):
+    aa = RotationMatrix(R).ToAngleAxis()
+    return aa.axis() * aa.angle()
+
+
+@pytest.mark.parametrize("angle", [1e-10, 1e-6, 0.3, 2.0, 2.7, 2.9,
+                                   np.pi - 1e-4, np.pi - 1e-9])
+def test_frame_control_rotation_error_matches_drake_angle_axis(angle):
+    rng = np.random.default_rng(int(angle * 1e3))
+    for _ in range(10):
+        axis = rng.normal(size=3)
+        axis /= np.linalg.norm(axis)
+        R_cur = rotation(rng.uniform(-np.pi, np.pi, 3))
+        R_ref = RotationMatrix(AngleAxis(angle, axis)).matrix() @ R_cur
+        ref = np.r_[R_ref.reshape(-1), 0.0, 0.0, 0.0]
+        cur = np.r_[R_cur.reshape(-1), 0.0, 0.0, 0.0]
+        vel = np.empty(6)
+        # k_pv 1, no saturation: vel[3:] is the rotation error log itself.
+        _kernels.frame_control(ref, cur, np.array([1.0, 1e9, 200.0]), 1.0,
+                               vel)
+        np.testing.assert_allclose(vel[3:], drake_log(R_ref @ R_cur.T),
+                                   atol=1e-9)
+        np.testing.assert_allclose(vel[3:], angle * axis, atol=1e-8)
+
+
+def test_frame_control_exact_half_turn_is_a_half_turn_about_the_axis():
+    for axis in np.eye(3).tolist() + [[0.6, 0.8, 0.0], [0.0, -0.6, 0.8]]:
+        axis = np.asarray(axis)
+        R = RotationMatrix(AngleAxis(np.pi, axis)).matrix()
+        vel = np.empty(6)
+        _kernels.frame_control(np.r_[R.reshape(-1), 0, 0, 0],
+                               np.r_[np.eye(3).reshape(-1), 0, 0, 0],
+                               np.array([1.0, 1e9, 200.0]), 1.0, vel)
+        assert np.linalg.norm(vel[3:]) == pytest.approx(np.pi)
+        assert abs(vel[3:] @ axis) == pytest.approx(np.pi)  # ±axis
+
+
+# ------------------------------------------------------------ integrator --
+
+def reference_step(q, v_prev, v, q_max, v_max, a_max, dt):
+    """vel_7dof's documented step, in numpy."""
+    v = np.zeros_like(v) if not np.isfinite(v).all() else v
+    v = np.clip(v, -v_max, v_max)
+    if a_max is not None:
+        v = np.clip(v, v_prev - a_max * dt, v_prev + a_max * dt)
+        v = np.minimum(v, stopping_speed(q_max - q, a_max, dt))
+        v = np.maximum(v, -stopping_speed(q_max + q, a_max, dt))
+    q_next = np.clip(q + dt * v, np.minimum(-q_max, q), np.maximum(q_max, q))
+    return q_next, (q_next - q) / dt
+
+
+@pytest.mark.parametrize("accelerated", [False, True])
+def test_integrate_joints_matches_numpy(accelerated):
+    rng = np.random.default_rng(7 + accelerated)
+    q_max = POSITION_LIMITS - 0.05
+    a_max = ACCELERATION_LIMITS if accelerated else None
+    for _ in range(300):
+        # Some starts beyond the narrowed limits, some commands past them.
+        q = rng.uniform(-1.02, 1.02) * POSITION_LIMITS
+        v_prev = rng.uniform(-1, 1, 7) * VELOCITY_LIMITS
+        v = rng.uniform(-2, 2, 7) * VELOCITY_LIMITS
+        if rng.random() < 0.1:
+            v[rng.integers(7)] = rng.choice([np.nan, np.inf])
+        dt = rng.choice([1e-3, 5e-3])
+        q_next, v_next = np.empty(7), np.empty(7)
+        _kernels.integrate_joints(q, v_prev, v, q_max, VELOCITY_LIMITS, a_max,
+                                  dt, q_next, v_next)
+        expected_q, expected_v = reference_step(q, v_prev, v, q_max,
+                                                VELOCITY_LIMITS, a_max, dt)
+        np.testing.assert_allclose(q_next, expected_q, rtol=0, atol=1e-15)
+        np.testing.assert_allclose(v_next, expected_v, rtol=1e-9, atol=1e-9)
+
+
+# ------------------------------------------------------------- refusals --
+
+def test_kernels_refuse_wrong_buffers_by_name():
+    frame = np.r_[np.eye(3).reshape(-1), 0.0, 0.0, 0.0]
+    with pytest.raises(ValueError, match="in: expected 12 values, got 11"):
+        _kernels.compose_frame(frame, frame[:11], np.empty(12))
+    with pytest.raises(TypeError, match="in: expected float64"):
+        _kernels.compose_frame(frame, frame.astype(np.float32), np.empty(12))
+    read_only = np.empty(12)
+    read_only.flags.writeable = False
+    with pytest.raises(TypeError, match="out: expected a contiguous writable"):
+        _kernels.compose_frame(frame, frame, read_only)
+    with pytest.raises(ValueError, match="y_jacob: expected 104 values"):
+        _kernels.jinv_solve(np.zeros(103), np.ones(13), np.ones(7), 1.0, 1.0,
+                            13, np.empty(7), None)
+    with pytest.raises(ValueError, match="primary_rows must be in"):
+        _kernels.jinv_solve(np.zeros(104), np.ones(13), np.ones(7), 1.0, 1.0,
+                            0, np.empty(7), None)
+    with pytest.raises(ValueError, match="do not fit"):
+        _kernels.weight_rows(np.empty(104), 10, 8, np.ones(7), np.ones(56))
+    with pytest.raises(ValueError, match="X_BF: expected a 3 x 4"):
+        _kernels.tool_kinematics(np.zeros((4, 4)), np.zeros((6, 7)), frame,
+                                 np.empty(12), np.empty(42))
+    with pytest.raises(TypeError, match="takes 5 arguments"):
+        _kernels.frame_control(frame, frame)
