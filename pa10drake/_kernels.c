@@ -589,6 +589,159 @@ typedef struct {
 #define ROW_A(t, i) ((t).data + (size_t)(i) * ((t).n + 1) + 1)
 #define ROW_B(t, i) ((t).data[(size_t)(i) * ((t).n + 1)])
 
+/* The Gram matrix of A's smaller side into G (k × k, k = min(m, n)): A Aᵀ
+ * when m ≤ n, else AᵀA; and the right-hand side in that space into y: b,
+ * or Aᵀ b. Returns k. */
+static int gram(Rows t, double *G, double *y)
+{
+    int m = t.rows, n = t.n;
+    if (m <= n) {
+        for (int i = 0; i < m; ++i) {
+            const double *ai = ROW_A(t, i);
+            for (int j = 0; j <= i; ++j) {
+                const double *aj = ROW_A(t, j);
+                double s = 0.0;
+                for (int c = 0; c < n; ++c) {
+                    s += ai[c] * aj[c];
+                }
+                G[i * m + j] = G[j * m + i] = s;
+            }
+            y[i] = ROW_B(t, i);
+        }
+        return m;
+    }
+    for (int i = 0; i < n * n; ++i) {
+        G[i] = 0.0;
+    }
+    for (int c = 0; c < n; ++c) {
+        y[c] = 0.0;
+    }
+    for (int r = 0; r < m; ++r) {
+        const double *a = ROW_A(t, r);
+        for (int i = 0; i < n; ++i) {
+            for (int j = 0; j <= i; ++j) {
+                G[i * n + j] += a[i] * a[j];
+            }
+            y[i] += a[i] * ROW_B(t, r);
+        }
+    }
+    for (int i = 0; i < n; ++i) {
+        for (int j = 0; j < i; ++j) {
+            G[j * n + i] = G[i * n + j];
+        }
+    }
+    return n;
+}
+
+/* a = L Lᵀ, L into a's lower triangle; 0 when a is not positive definite. */
+static int cholesky(double *a, int k)
+{
+    for (int j = 0; j < k; ++j) {
+        double pivot = a[j * k + j];
+        for (int c = 0; c < j; ++c) {
+            pivot -= a[j * k + c] * a[j * k + c];
+        }
+        if (!(pivot > 0.0)) {
+            return 0;
+        }
+        pivot = sqrt(pivot);
+        a[j * k + j] = pivot;
+        for (int i = j + 1; i < k; ++i) {
+            double s = a[i * k + j];
+            for (int c = 0; c < j; ++c) {
+                s -= a[i * k + c] * a[j * k + c];
+            }
+            a[i * k + j] = s / pivot;
+        }
+    }
+    return 1;
+}
+
+/* x ← L⁻ᵀ x (back substitution). */
+static void solve_upper(const double *L, int k, double *x)
+{
+    for (int i = k - 1; i >= 0; --i) {
+        double s = x[i];
+        for (int c = i + 1; c < k; ++c) {
+            s -= L[c * k + i] * x[c];
+        }
+        x[i] = s / L[i * k + i];
+    }
+}
+
+/* x ← (L Lᵀ)⁻¹ x. */
+static void cholesky_solve(const double *L, int k, double *x)
+{
+    for (int i = 0; i < k; ++i) {
+        double s = x[i];
+        for (int c = 0; c < i; ++c) {
+            s -= L[i * k + c] * x[c];
+        }
+        x[i] = s / L[i * k + i];
+    }
+    solve_upper(L, k, x);
+}
+
+/* Away from singularities every σ ≥ σ₀ and no direction is damped: then
+ * q̇ is the plain minimum-norm solution, by Cholesky, several times cheaper
+ * than the eigen decomposition. Returns 0 (and nothing written) when some
+ * σ < σ₀, the test being that G − σ₀² I is positive definite. */
+static int undamped_solve(const Damping *d, Rows t, double *qdot,
+                          double *basis, int *rank)
+{
+    int m = t.rows, n = t.n;
+    double *G = d->scratch, *shifted = G + n * n, *y = shifted + n * n;
+    double *x = y + n;
+    int k = gram(t, G, y);
+    memcpy(shifted, G, sizeof(double) * k * k);
+    for (int i = 0; i < k; ++i) {
+        shifted[i * k + i] -= 1.0 / d->inverse_threshold_sq;
+    }
+    if (!cholesky(shifted, k) || !cholesky(G, k)) {
+        return 0;
+    }
+    cholesky_solve(G, k, y);
+    for (int c = 0; c < n; ++c) {
+        qdot[c] = 0.0;
+    }
+    if (m <= n) {  /* q̇ = Aᵀ (A Aᵀ)⁻¹ b */
+        for (int i = 0; i < m; ++i) {
+            const double *a = ROW_A(t, i);
+            for (int c = 0; c < n; ++c) {
+                qdot[c] += a[c] * y[i];
+            }
+        }
+    } else {       /* q̇ = (AᵀA)⁻¹ Aᵀ b */
+        memcpy(qdot, y, sizeof(double) * n);
+    }
+    if (basis == NULL) {
+        return 1;
+    }
+    /* The row space: the columns of Aᵀ L⁻ᵀ are orthonormal, since
+     * L⁻¹ A Aᵀ L⁻ᵀ = I; with m > n it is all of Rⁿ. */
+    for (int j = 0; j < k; ++j) {
+        for (int i = 0; i < k; ++i) {
+            x[i] = i == j ? 1.0 : 0.0;
+        }
+        if (m <= n) {
+            solve_upper(G, k, x);
+        }
+        for (int c = 0; c < n; ++c) {
+            double s = 0.0;
+            if (m <= n) {
+                for (int i = 0; i < m; ++i) {
+                    s += ROW_A(t, i)[c] * x[i];
+                }
+            } else {
+                s = x[c];
+            }
+            basis[c * n + j] = s;
+        }
+    }
+    *rank = k;
+    return 1;
+}
+
 /* q̇ minimising |A q̇ − b|² + Σ λ_i² along each singular direction; the
  * squared singular values and dampings, descending, into sigma_sq and
  * damping (min(m, n) each, when not NULL); with basis, its columns (n × r,
@@ -597,57 +750,16 @@ static void damped_solve(const Damping *d, Rows t, double *qdot,
                          double *sigma_sq, double *damping, double *basis,
                          int *rank)
 {
-    int m = t.rows, n = t.n, k = m <= n ? m : n;
+    if (sigma_sq == NULL && undamped_solve(d, t, qdot, basis, rank)) {
+        return;
+    }
+    int m = t.rows, n = t.n;
     double *G = d->scratch, *E = G + n * n, *w = E + n * n;
     double *coef = w + n, *y = coef + n;
-    if (m <= n) {
-        /* A Aᵀ = U Σ² Uᵀ; q̇ = Aᵀ U diag(1/(σ² + λ²)) Uᵀ b. */
-        for (int i = 0; i < m; ++i) {
-            for (int j = 0; j <= i; ++j) {
-                double s = 0.0;
-                const double *ai = ROW_A(t, i), *aj = ROW_A(t, j);
-                for (int c = 0; c < n; ++c) {
-                    s += ai[c] * aj[c];
-                }
-                G[i * m + j] = G[j * m + i] = s;
-            }
-        }
-    } else {
-        /* AᵀA = V Σ² Vᵀ; q̇ = V diag(1/(σ² + λ²)) Vᵀ Aᵀ b. */
-        for (int i = 0; i < n * n; ++i) {
-            G[i] = 0.0;
-        }
-        for (int r = 0; r < m; ++r) {
-            const double *a = ROW_A(t, r);
-            for (int i = 0; i < n; ++i) {
-                for (int j = 0; j <= i; ++j) {
-                    G[i * n + j] += a[i] * a[j];
-                }
-            }
-        }
-        for (int i = 0; i < n; ++i) {
-            for (int j = 0; j < i; ++j) {
-                G[j * n + i] = G[i * n + j];
-            }
-        }
-    }
+    /* A Aᵀ = U Σ² Uᵀ: q̇ = Aᵀ U diag(1/(σ² + λ²)) Uᵀ b; or AᵀA = V Σ² Vᵀ:
+     * q̇ = V diag(1/(σ² + λ²)) Vᵀ Aᵀ b. */
+    int k = gram(t, G, y);
     symmetric_eigen(G, k, w, E);
-    /* The right-hand side in the eigenbasis: Uᵀ b, or Vᵀ Aᵀ b. */
-    if (m <= n) {
-        for (int i = 0; i < m; ++i) {
-            y[i] = ROW_B(t, i);
-        }
-    } else {
-        for (int c = 0; c < n; ++c) {
-            y[c] = 0.0;
-        }
-        for (int r = 0; r < m; ++r) {
-            const double *a = ROW_A(t, r);
-            for (int c = 0; c < n; ++c) {
-                y[c] += a[c] * ROW_B(t, r);
-            }
-        }
-    }
     double largest = 1.0;
     for (int j = 0; j < k; ++j) {
         w[j] = w[j] > 0.0 ? w[j] : 0.0;

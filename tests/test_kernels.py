@@ -90,6 +90,14 @@ def test_jinv_solve_matches_numpy_svd(rows, n, zero_rows, rank,
         tolerance = 1e-7 if rank is None else 1e-5
         assert np.linalg.norm(qdot - expected) <= tolerance * np.linalg.norm(
             expected)
+        # Without the spectrum, a task far from singular (every σ ≥ σ₀) is
+        # solved by Cholesky instead: the same answer.
+        undamped = np.empty(n)
+        _kernels.jinv_solve(table.ravel(), row_scale, 1.0 / limits,
+                            THRESHOLD ** -2, MAX_DAMPING ** 2, primary_rows,
+                            undamped, None)
+        assert np.linalg.norm(undamped - expected) <= (
+            tolerance * np.linalg.norm(expected))
         assert count == min(len(sigma), n)
         np.testing.assert_allclose(np.sqrt(spectrum[:count]), sigma[:count],
                                    rtol=1e-8, atol=1e-7 * sigma.max())

@@ -110,11 +110,11 @@ class MoveCommand(LeafSystem):
             return EventStatus.DidNothing()
         arrived = self._state.Eval(context)[0] >= 0.5
         arrived_at = x[_ARRIVED_AT]
+        if not arrived and arrived_at < 0:
+            return EventStatus.DidNothing()
         t = context.get_time()
         progress = discrete_state.get_mutable_vector(self._progress_index)
         if not arrived:
-            if arrived_at < 0:
-                return EventStatus.DidNothing()
             progress.SetAtIndex(_ARRIVED_AT, -1.0)
             return EventStatus.Succeeded()
         if arrived_at < 0:
