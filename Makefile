@@ -27,9 +27,11 @@ test: $(STAMP)
 	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
 	exit $$rc
 
-# Per-step cost beside Drake's differential IK, scaling, hardware real time.
+# Per-step cost beside Drake's differential IK, where it goes, scaling,
+# hardware real time.
 bench: $(STAMP)
 	$(PY) benchmarks/step_cost.py
+	$(PY) benchmarks/callbacks.py
 	$(PY) benchmarks/scaling.py
 	$(PY) benchmarks/hardware_realtime.py
 

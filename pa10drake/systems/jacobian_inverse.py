@@ -79,6 +79,12 @@ class JacobianInverse(LeafSystem):
     condition number, the manipulability, the damping at the smallest
     singular value, the velocity scale applied by the limits, and a fault
     flag. It is computed only when evaluated.
+
+    The arithmetic is compiled (``pa10drake._kernels.jinv_solve``): the
+    singular values come from the Jacobi eigen decomposition of the Gram
+    matrix of the smaller side (A Aᵀ up to n_size rows, AᵀA beyond); when
+    every singular value is at least σ₀, so nothing is damped, the same
+    solution is found by Cholesky, several times faster.
     """
 
     def __init__(self, n_size=NUM_JOINTS, rows=13, m_max=100, *,
