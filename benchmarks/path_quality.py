@@ -179,9 +179,12 @@ def suite() -> list[Case]:
 
 # ---------------------------------------------------------------- pa10drake
 
-def run_pa10drake(case: Case):
-    """(t, q N×7, hand positions N×3 mm, rotations N×3×3, target index N)."""
+def run_pa10drake(case: Case, joint_limits=False):
+    """(t, q N×7, hand positions N×3 mm, rotations N×3×3, target index N).
+    With ``joint_limits``, jinv keeps to the joint limits (scenario
+    ``jinv: {joint_limits: true}``)."""
     scenario = LoadScenario()
+    scenario.jinv.joint_limits = joint_limits
     scenario.initial_joint_angles_deg = list(case.start_deg)
     scenario.base_in_world = Pose()
     scenario.tool = Pose()
@@ -461,12 +464,17 @@ def main():
                         help="run only the cases whose name contains TEXT")
     parser.add_argument("--budget-scale", type=float, default=1.0,
                         help="multiply every case's time budget (default 1)")
+    parser.add_argument("--joint-limits", action="store_true",
+                        help="run pa10drake with jinv keeping to the joint "
+                             "limits (jinv: {joint_limits: true})")
     args = parser.parse_args()
 
     cases = [c for c in suite() if not args.only or args.only in c.name]
     if not cases:
         parser.error(f"no case name contains {args.only!r}")
-    solvers = {"pa10drake": run_pa10drake, "Drake DiffIK": run_diff_ik}
+    ours = "pa10drake+limits" if args.joint_limits else "pa10drake"
+    solvers = {ours: lambda case: run_pa10drake(case, args.joint_limits),
+               "Drake DiffIK": run_diff_ik}
     results = []
     wall = {name: 0.0 for name in solvers}
     steps = 0

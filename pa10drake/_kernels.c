@@ -860,21 +860,100 @@ static int active_rows(const double *src, const double *scale, int first,
     return kept;
 }
 
+/* One solve of the stacked task: the primary rows, then (strict priority)
+ * the rest in the primary task's null space. work holds 2 tables and the
+ * scratch of damped_solve; returns the number of singular values. */
+static int solve_task(Damping *d, const double *table, const double *scale,
+                      int rows, int n, int primary_rows, double *qdot,
+                      double *spectrum, double *work)
+{
+    size_t table_size = (size_t)rows * (n + 1);
+    int big = rows > n ? rows : n;
+    double *primary = work, *secondary = primary + table_size;
+    double *basis = secondary + table_size, *z = basis + n * n;
+    double *residual = z + n;
+    d->scratch = residual + big;
+    Rows first = {primary, active_rows(table, scale, 0, primary_rows, n,
+                                       primary), n};
+    Rows rest = {secondary, active_rows(table, scale, primary_rows,
+                                        rows - primary_rows, n, secondary), n};
+    memset(qdot, 0, sizeof(double) * n);
+    if (spectrum != NULL) {
+        memset(spectrum, 0, sizeof(double) * 2 * n);
+    }
+    if (first.rows == 0) {
+        return 0;
+    }
+    int rank = 0;
+    damped_solve(d, first, qdot, spectrum, spectrum ? spectrum + n : NULL,
+                 rest.rows > 0 ? basis : NULL, &rank);
+    if (rest.rows > 0) {
+        /* The secondary rows, after what the primary motion already does,
+         * projected onto N = I − V Vᵀ and solved there. */
+        double *projected = (double *)rest.data;
+        for (int i = 0; i < rest.rows; ++i) {
+            double *row = projected + (size_t)i * (n + 1);
+            double *a = row + 1;
+            double done_already = 0.0;
+            for (int c = 0; c < n; ++c) {
+                done_already += a[c] * qdot[c];
+            }
+            row[0] -= done_already;
+            for (int j = 0; j < rank; ++j) {
+                double s = 0.0;
+                for (int c = 0; c < n; ++c) {
+                    s += a[c] * basis[c * n + j];
+                }
+                residual[j] = s;
+            }
+            for (int c = 0; c < n; ++c) {
+                double s = 0.0;
+                for (int j = 0; j < rank; ++j) {
+                    s += residual[j] * basis[c * n + j];
+                }
+                a[c] -= s;
+            }
+        }
+        damped_solve(d, rest, z, NULL, NULL, NULL, NULL);
+        for (int j = 0; j < rank; ++j) {
+            double s = 0.0;
+            for (int c = 0; c < n; ++c) {
+                s += basis[c * n + j] * z[c];
+            }
+            residual[j] = s;
+        }
+        for (int c = 0; c < n; ++c) {
+            double s = 0.0;
+            for (int j = 0; j < rank; ++j) {
+                s += basis[c * n + j] * residual[j];
+            }
+            qdot[c] += z[c] - s;
+        }
+    }
+    return first.rows < n ? first.rows : n;
+}
+
 /* jinv_solve(table, row_scale, inverse_limits, inverse_threshold_sq,
- *            max_damping_sq, primary_rows, qdot_out, spectrum_out)
- *   -> (velocity_scale, count)
+ *            max_damping_sq, primary_rows, qdot_out, spectrum_out,
+ *            th, position_limits, limit_time_constant)
+ *   -> (velocity_scale, count, clamped)
  * table: rows × (n+1) of [b_i, A_i]; rows before primary_rows are the
  * primary task, the others are solved in its null space (primary_rows =
- * rows: one weighted task). spectrum_out (2n, or None) receives the primary
- * task's squared singular values then dampings, descending, zero-padded;
- * count is how many there are, or -1 on a non-finite table (q̇ = 0). */
+ * rows: one weighted task). spectrum_out (2n, or None) receives the
+ * squared singular values then dampings of the (last) primary solve,
+ * descending, zero-padded; count is how many there are, or -1 on a
+ * non-finite table or th (q̇ = 0).
+ * With th (n angles, or None): a joint may approach its position limit
+ * ±position_limits at most as fast as (distance left) / limit_time_constant;
+ * a joint the solution would drive faster is held at that speed and the
+ * task solved again with the other joints (clamped counts them). */
 static PyObject *jinv_solve(PyObject *self, PyObject *const *args,
                             Py_ssize_t nargs)
 {
-    if (check_count(nargs, 8, "jinv_solve") < 0) {
+    if (check_count(nargs, 11, "jinv_solve") < 0) {
         return NULL;
     }
-    Buffer b[5] = {{{0}}};
+    Buffer b[7] = {{{0}}};
     PyObject *result = NULL;
     double *work = NULL;
     Py_ssize_t rows = 0, n = 0;
@@ -890,6 +969,7 @@ static PyObject *jinv_solve(PyObject *self, PyObject *const *args,
     d.inverse_threshold_sq = PyFloat_AsDouble(args[3]);
     d.max_damping_sq = PyFloat_AsDouble(args[4]);
     Py_ssize_t primary_rows = PyLong_AsSsize_t(args[5]);
+    double time_constant = PyFloat_AsDouble(args[10]);
     if (PyErr_Occurred()) {
         goto done;
     }
@@ -900,6 +980,7 @@ static PyObject *jinv_solve(PyObject *self, PyObject *const *args,
     }
     double *qdot = vector(args[6], &b[3], 1, n, "vel", NULL);
     double *spectrum = NULL;
+    const double *th = NULL, *q_max = NULL;
     if (qdot == NULL) {
         goto done;
     }
@@ -910,96 +991,111 @@ static PyObject *jinv_solve(PyObject *self, PyObject *const *args,
         }
         memset(spectrum, 0, sizeof(double) * 2 * n);
     }
-    if (!all_finite_values(table, rows * (n + 1))) {
+    if (args[8] != Py_None) {
+        th = vector(args[8], &b[5], 0, n, "th", NULL);
+        q_max = th ? vector(args[9], &b[6], 0, n, "position_limits", NULL)
+                   : NULL;
+        if (q_max == NULL) {
+            goto done;
+        }
+        if (!(time_constant > 0.0)) {
+            PyErr_Format(PyExc_ValueError, "jinv_solve: limit_time_constant "
+                         "must be > 0, got %g", time_constant);
+            goto done;
+        }
+    }
+    if (!all_finite_values(table, rows * (n + 1)) ||
+        (th != NULL && !all_finite_values(th, n))) {
         memset(qdot, 0, sizeof(double) * n);
-        result = Py_BuildValue("(di)", 0.0, -1);
+        result = Py_BuildValue("(dii)", 0.0, -1, 0);
         goto done;
     }
     size_t big = (size_t)(rows > n ? rows : n);
     size_t table_size = (size_t)rows * (n + 1);
-    work = malloc(sizeof(double) *
-                  (2 * table_size + 2 * big * big + 6 * big + 2 * n * n));
+    work = malloc(sizeof(double) * (3 * table_size + 2 * big * big +
+                                    6 * big + 2 * n * n + 4 * n));
     if (work == NULL) {
         PyErr_NoMemory();
         goto done;
     }
-    double *primary = work, *secondary = primary + table_size;
-    double *basis = secondary + table_size, *z = basis + n * n;
-    double *residual = z + n;
-    d.scratch = residual + big;
-    Rows first = {primary, active_rows(table, scale, 0, (int)primary_rows,
-                                       (int)n, primary), (int)n};
-    Rows rest = {secondary, active_rows(table, scale, (int)primary_rows,
-                                        (int)(rows - primary_rows), (int)n,
-                                        secondary), (int)n};
-    int count = 0;
-    memset(qdot, 0, sizeof(double) * n);
-    if (first.rows > 0) {
-        int rank = 0;
-        count = first.rows < n ? first.rows : (int)n;
-        damped_solve(&d, first, qdot, spectrum, spectrum ? spectrum + n : NULL,
-                     rest.rows > 0 ? basis : NULL, &rank);
-        if (rest.rows > 0) {
-            /* The secondary rows, after what the primary motion already
-             * does, projected onto N = I − V Vᵀ and solved there. */
-            double *projected = (double *)rest.data;
-            for (int i = 0; i < rest.rows; ++i) {
-                double *row = projected + (size_t)i * (n + 1);
-                double *a = row + 1;
-                double done_already = 0.0;
-                for (int c = 0; c < n; ++c) {
-                    done_already += a[c] * qdot[c];
+    double *reduced = work + 2 * table_size + 2 * big * big + 6 * big +
+                      2 * n * n;
+    double *held = reduced + table_size, *held_speed = held + n;
+    double *bound_low = held_speed + n, *bound_high = bound_low + n;
+    int count = solve_task(&d, table, scale, (int)rows, (int)n,
+                           (int)primary_rows, qdot, spectrum, work);
+    int clamped = 0;
+    if (th != NULL) {
+        /* The speed a joint may have toward each limit: what closes the
+         * distance left in limit_time_constant; never a push away from a
+         * start beyond the limit, only no further out. */
+        for (Py_ssize_t c = 0; c < n; ++c) {
+            bound_high[c] = fmax((q_max[c] - th[c]) / time_constant, 0.0);
+            bound_low[c] = fmin((-q_max[c] - th[c]) / time_constant, 0.0);
+            held[c] = 0.0;
+        }
+        for (Py_ssize_t round = 0; round < n; ++round) {
+            /* The joint furthest past its bound (relative to its speed
+             * limit) is held at the bound. */
+            Py_ssize_t worst = -1;
+            double worst_excess = 0.0;
+            for (Py_ssize_t c = 0; c < n; ++c) {
+                if (held[c] != 0.0) {
+                    continue;
                 }
-                row[0] -= done_already;
-                for (int j = 0; j < rank; ++j) {
-                    double s = 0.0;
-                    for (int c = 0; c < n; ++c) {
-                        s += a[c] * basis[c * n + j];
-                    }
-                    residual[j] = s;
-                }
-                for (int c = 0; c < n; ++c) {
-                    double s = 0.0;
-                    for (int j = 0; j < rank; ++j) {
-                        s += residual[j] * basis[c * n + j];
-                    }
-                    a[c] -= s;
+                double excess = fmax(qdot[c] - bound_high[c],
+                                     bound_low[c] - qdot[c]) *
+                                inverse_limits[c];
+                if (excess > worst_excess * (1.0 + 1e-12) + 1e-12) {
+                    worst = c;
+                    worst_excess = excess;
                 }
             }
-            damped_solve(&d, rest, z, NULL, NULL, NULL, NULL);
-            for (int j = 0; j < rank; ++j) {
-                double s = 0.0;
-                for (int c = 0; c < n; ++c) {
-                    s += basis[c * n + j] * z[c];
-                }
-                residual[j] = s;
+            if (worst < 0) {
+                break;
             }
-            for (int c = 0; c < n; ++c) {
-                double s = 0.0;
-                for (int j = 0; j < rank; ++j) {
-                    s += basis[c * n + j] * residual[j];
+            held[worst] = 1.0;
+            held_speed[worst] = qdot[worst] > bound_high[worst]
+                ? bound_high[worst] : bound_low[worst];
+            ++clamped;
+            /* The task again, with the held joints' columns taken out and
+             * what they do moved to the right-hand side. */
+            memcpy(reduced, table, sizeof(double) * table_size);
+            for (Py_ssize_t r = 0; r < rows; ++r) {
+                double *row = reduced + r * (n + 1);
+                for (Py_ssize_t c = 0; c < n; ++c) {
+                    if (held[c] != 0.0) {
+                        row[0] -= row[1 + c] * held_speed[c];
+                        row[1 + c] = 0.0;
+                    }
                 }
-                qdot[c] += z[c] - s;
+            }
+            count = solve_task(&d, reduced, scale, (int)rows, (int)n,
+                               (int)primary_rows, qdot, spectrum, work);
+            for (Py_ssize_t c = 0; c < n; ++c) {
+                if (held[c] != 0.0) {
+                    qdot[c] = held_speed[c];
+                }
             }
         }
     }
     /* Scaled down, direction kept, until every joint is within its limit. */
     double ratio = 0.0;
-    for (int c = 0; c < n; ++c) {
+    for (Py_ssize_t c = 0; c < n; ++c) {
         double r = fabs(qdot[c]) * inverse_limits[c];
         ratio = r > ratio ? r : ratio;
     }
     double velocity_scale = 1.0;
     if (ratio > 1.0) {
         velocity_scale = 1.0 / ratio;
-        for (int c = 0; c < n; ++c) {
+        for (Py_ssize_t c = 0; c < n; ++c) {
             qdot[c] *= velocity_scale;
         }
     }
-    result = Py_BuildValue("(di)", velocity_scale, count);
+    result = Py_BuildValue("(dii)", velocity_scale, count, clamped);
 done:
     free(work);
-    release(b, 5);
+    release(b, 7);
     return result;
 }
 
@@ -1062,8 +1158,8 @@ static PyMethodDef methods[] = {
      "v_next)"},
     {"jinv_solve", (PyCFunction)(void (*)(void))jinv_solve, METH_FASTCALL,
      "jinv_solve(table, row_scale, inverse_limits, inverse_threshold_sq, "
-     "max_damping_sq, primary_rows, qdot_out, spectrum_out) -> (scale, "
-     "count)"},
+     "max_damping_sq, primary_rows, qdot_out, spectrum_out, th, "
+     "position_limits, limit_time_constant) -> (scale, count, clamped)"},
     {NULL, NULL, 0, NULL},
 };
 

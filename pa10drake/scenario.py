@@ -56,8 +56,14 @@ class MixerWeights:
 @dataclasses.dataclass
 class InverseParams:
     """jinv: "weighted" mixing (the specification's) or "strict" priority
-    of the Cartesian rows over the joint rows."""
+    of the Cartesian rows over the joint rows; with ``joint_limits`` jinv
+    keeps the joints ``limit_margin_deg`` inside their limits, approaching
+    them with time constant ``limit_time_constant`` (s), and hands the
+    motion a joint at its limit cannot make to the others."""
     priority: str = "weighted"
+    joint_limits: bool = False
+    limit_margin_deg: float = 1.0
+    limit_time_constant: float = 0.2
 
 
 @dataclasses.dataclass
@@ -182,6 +188,18 @@ def ValidateScenario(scenario: Scenario) -> Scenario:
     _check(scenario.jinv.priority in PRIORITIES,
            f"jinv.priority must be one of {PRIORITIES}, got "
            f"{scenario.jinv.priority!r}")
+    _check(isinstance(scenario.jinv.joint_limits, bool),
+           f"jinv.joint_limits must be true or false, got "
+           f"{scenario.jinv.joint_limits!r}")
+    margin = scenario.jinv.limit_margin_deg
+    _check(np.isfinite(margin) and 0 <= np.deg2rad(margin)
+           < POSITION_LIMITS.min(),
+           f"jinv.limit_margin_deg must be >= 0 and below the smallest "
+           f"limit, got {margin}")
+    _check(np.isfinite(scenario.jinv.limit_time_constant)
+           and scenario.jinv.limit_time_constant > 0,
+           f"jinv.limit_time_constant must be > 0, got "
+           f"{scenario.jinv.limit_time_constant}")
     nominal = np.asarray(scenario.posture.nominal_deg, dtype=float)
     _check(nominal.shape == (NUM_JOINTS,) and np.all(np.isfinite(nominal))
            and np.all(np.abs(np.deg2rad(nominal)) <= POSITION_LIMITS),

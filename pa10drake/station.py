@@ -7,6 +7,7 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
+from pa10drake.pa10 import POSITION_LIMITS
 from pa10drake.scenario import LoadScenario, Scenario, ValidateScenario
 from pa10drake.systems import (
     ArmSimulator, CoordinateTransform, ForwardKinematics, FrameController,
@@ -57,6 +58,15 @@ def ArmAnglesPort(arm):
     return arm.GetOutputPort("th2" if arm.HasOutputPort("th2") else "th")
 
 
+def _make_jinv(params) -> JacobianInverse:
+    if not params.joint_limits:
+        return JacobianInverse(priority=params.priority)
+    return JacobianInverse(
+        priority=params.priority,
+        position_limits=POSITION_LIMITS - np.deg2rad(params.limit_margin_deg),
+        limit_time_constant=params.limit_time_constant)
+
+
 def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
             arm=None, meshcat=None, prefix: str = "") -> RmrcSystems:
     """Adds the RMRC figure to ``builder`` and wires it:
@@ -102,7 +112,7 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
         tr_jacob=add(JacobianTransform(trans=X_WB)),
         mixer=add(Mixer(cartesian_weight=scenario.mixer.cartesian,
                         joint_weight=scenario.mixer.joint)),
-        jinv=add(JacobianInverse(priority=scenario.jinv.priority)),
+        jinv=add(_make_jinv(scenario.jinv)),
         j_jacob=add(JointJacobian()),
         arm=add(arm if arm is not None else MakeArm(scenario)),
         joint_input=add(joint_source),
@@ -133,6 +143,8 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
     connect(s.j_jacob.GetOutputPort("y_jacob"), s.mixer.GetInputPort("joint"))
     connect(s.mixer.GetOutputPort("out"), s.jinv.GetInputPort("y_jacob"))
     connect(s.jinv.GetOutputPort("vel"), s.arm.GetInputPort("vel"))
+    if s.jinv.HasInputPort("th"):  # jinv keeps to the joint limits
+        connect(ArmAnglesPort(s.arm), s.jinv.GetInputPort("th"))
     connect(ArmAnglesPort(s.arm), s.pa10fk.GetInputPort("th"))
     return systems
 

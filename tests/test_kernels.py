@@ -81,9 +81,9 @@ def test_jinv_solve_matches_numpy_svd(rows, n, zero_rows, rank,
                                          primary_rows)
         qdot = np.empty(n)
         spectrum = np.empty(2 * n)
-        scale, count = _kernels.jinv_solve(
+        scale, count, _ = _kernels.jinv_solve(
             table.ravel(), row_scale, 1.0 / limits, THRESHOLD ** -2,
-            MAX_DAMPING ** 2, primary_rows, qdot, spectrum)
+            MAX_DAMPING ** 2, primary_rows, qdot, spectrum, None, None, 1.0)
         # The Gram matrix squares the condition number: where singular
         # values are exactly zero (rank-deficient tasks), their directions
         # come out at √ε·σ_max instead, a part in 10⁵ of the damped answer.
@@ -95,7 +95,7 @@ def test_jinv_solve_matches_numpy_svd(rows, n, zero_rows, rank,
         undamped = np.empty(n)
         _kernels.jinv_solve(table.ravel(), row_scale, 1.0 / limits,
                             THRESHOLD ** -2, MAX_DAMPING ** 2, primary_rows,
-                            undamped, None)
+                            undamped, None, None, None, 1.0)
         assert np.linalg.norm(undamped - expected) <= (
             tolerance * np.linalg.norm(expected))
         assert count == min(len(sigma), n)
@@ -118,7 +118,8 @@ def test_jinv_solve_near_singular_is_accurate_and_damped():
     expected, _ = reference_jinv(table, np.ones(6), np.full(7, 1e9), 6)
     qdot, spectrum = np.empty(7), np.empty(14)
     _kernels.jinv_solve(table.ravel(), np.ones(6), np.full(7, 1e-9),
-                        THRESHOLD ** -2, MAX_DAMPING ** 2, 6, qdot, spectrum)
+                        THRESHOLD ** -2, MAX_DAMPING ** 2, 6, qdot, spectrum,
+                        None, None, 1.0)
     np.testing.assert_allclose(qdot, expected, rtol=1e-9)
     np.testing.assert_allclose(np.sqrt(spectrum[:5]), sigma[:5], rtol=1e-9)
     assert np.sqrt(spectrum[5]) < 1e-2
@@ -130,10 +131,10 @@ def test_jinv_solve_nonfinite_table_gives_zero_and_a_fault():
     table = np.zeros((6, 8))
     table[2, 3] = np.nan
     qdot = np.ones(7)
-    scale, count = _kernels.jinv_solve(
+    scale, count, clamped = _kernels.jinv_solve(
         table.ravel(), np.ones(6), 1.0 / VELOCITY_LIMITS, 1.0, 1.0, 6, qdot,
-        None)
-    assert (scale, count) == (0.0, -1)
+        None, None, None, 1.0)
+    assert (scale, count, clamped) == (0.0, -1, 0)
     assert np.all(qdot == 0.0)
 
 
@@ -239,10 +240,10 @@ def test_kernels_refuse_wrong_buffers_by_name():
         _kernels.compose_frame(frame, frame, read_only)
     with pytest.raises(ValueError, match="y_jacob: expected 104 values"):
         _kernels.jinv_solve(np.zeros(103), np.ones(13), np.ones(7), 1.0, 1.0,
-                            13, np.empty(7), None)
+                            13, np.empty(7), None, None, None, 1.0)
     with pytest.raises(ValueError, match="primary_rows must be in"):
         _kernels.jinv_solve(np.zeros(104), np.ones(13), np.ones(7), 1.0, 1.0,
-                            0, np.empty(7), None)
+                            0, np.empty(7), None, None, None, 1.0)
     with pytest.raises(ValueError, match="do not fit"):
         _kernels.weight_rows(np.empty(104), 10, 8, np.ones(7), np.ones(56))
     with pytest.raises(ValueError, match="X_BF: expected a 3 x 4"):

@@ -14,6 +14,9 @@ DEFAULT_LENGTH_SCALE = 200.0
 # scaling) falls below this; its damping reaches DEFAULT_MAX_DAMPING at zero.
 DEFAULT_SINGULAR_THRESHOLD = 20.0
 DEFAULT_MAX_DAMPING = 20.0
+# s: a joint may approach its limit at most as fast as closes the distance
+# left in this time (with position limits).
+DEFAULT_LIMIT_TIME_CONSTANT = 0.2
 
 
 # The diagnostics output: singular values σ_1 ≥ … ≥ σ_7 (zero-padded; of
@@ -47,6 +50,7 @@ class JacobianInverse(LeafSystem):
         name: jinv
         input_ports:
         - y_jacob
+        - th (with position_limits)
         output_ports:
         - vel
         - diagnostics
@@ -75,6 +79,19 @@ class JacobianInverse(LeafSystem):
     primary rows, so a secondary task never changes the hand's velocity.
     The default ``"weighted"`` is the specification's weighted mixing.
 
+    With ``position_limits`` (rad, per joint: the range ±limit) jinv knows
+    the joint limits, and has an input ``th`` (n_size, rad) for the angles:
+    a joint may approach a limit at most as fast as would close the distance
+    left in ``limit_time_constant`` seconds (0.2 by default), so it slows
+    exponentially and never reaches the limit. When the solution would drive
+    a joint faster than that, the joint is held at that speed and the task
+    solved again with the others, joint after joint (saturation in the null
+    space): the redundant joints take over the motion a joint at its limit
+    can no longer make, instead of the arm stopping against the limit. A
+    start beyond a limit is never pushed back, only kept from moving
+    further out. Without ``position_limits`` (the specification's jinv) the
+    limits are the arm's business.
+
     ``diagnostics`` (12; see DIAGNOSTICS_NAMES): the singular values, the
     condition number, the manipulability, the damping at the smallest
     singular value, the velocity scale applied by the limits, and a fault
@@ -91,7 +108,8 @@ class JacobianInverse(LeafSystem):
                  velocity_limits=None, row_scale=None,
                  singular_threshold=DEFAULT_SINGULAR_THRESHOLD,
                  max_damping=DEFAULT_MAX_DAMPING, priority="weighted",
-                 primary_rows=6):
+                 primary_rows=6, position_limits=None,
+                 limit_time_constant=DEFAULT_LIMIT_TIME_CONSTANT):
         super().__init__()
         self.set_name("jinv")
         if priority not in PRIORITIES:
@@ -142,6 +160,22 @@ class JacobianInverse(LeafSystem):
         self._y_jacob = self.DeclareVectorInputPort(
             "y_jacob", self._rows * (self._n + 1))
         input_ticket = {self.input_port_ticket(self._y_jacob.get_index())}
+        self._position_limits = None
+        self._th = None
+        if position_limits is not None:
+            limits = np.asarray(position_limits, dtype=float)
+            if limits.shape != (self._n,) or np.any(
+                    ~np.isfinite(limits)) or np.any(limits <= 0):
+                raise ValueError(f"jinv: position_limits must be {self._n} "
+                                 f"finite values > 0, got {position_limits}")
+            if not (np.isfinite(limit_time_constant)
+                    and limit_time_constant > 0):
+                raise ValueError(f"jinv: limit_time_constant must be > 0, got "
+                                 f"{limit_time_constant}")
+            self._position_limits = limits
+            self._th = self.DeclareVectorInputPort("th", self._n)
+            input_ticket.add(self.input_port_ticket(self._th.get_index()))
+        self._limit_time_constant = float(limit_time_constant)
         self._vel = self.DeclareVectorOutputPort(
             "vel", self._n, self._calc_vel,
             prerequisites_of_calc=input_ticket)
@@ -156,35 +190,43 @@ class JacobianInverse(LeafSystem):
     def priority(self) -> str:
         return self._priority
 
-    def solve(self, sequence) -> np.ndarray:
-        """Joint velocities for one flat sequence (the output's arithmetic)."""
+    def position_limits(self):
+        """The joint limits jinv keeps to (rad), or None."""
+        return (None if self._position_limits is None
+                else self._position_limits.copy())
+
+    def solve(self, sequence, th=None) -> np.ndarray:
+        """Joint velocities for one flat sequence (the output's arithmetic);
+        with position limits, ``th`` are the joint angles."""
         qdot = np.empty(self._n)
-        self._solve(np.ascontiguousarray(sequence, dtype=float).ravel(), qdot,
-                    None)
+        self._solve(_flat(sequence), _flat(th), qdot, None)
         return qdot
 
-    def diagnostics(self, sequence) -> np.ndarray:
+    def diagnostics(self, sequence, th=None) -> np.ndarray:
         """The ``diagnostics`` vector for one flat sequence."""
         out = np.empty(DIAGNOSTICS_SIZE)
-        self._diagnose(np.ascontiguousarray(sequence, dtype=float).ravel(),
-                       out)
+        self._diagnose(_flat(sequence), _flat(th), out)
         return out
 
-    def _solve(self, sequence, qdot, spectrum):
+    def _solve(self, sequence, th, qdot, spectrum):
         """Writes q̇ into ``qdot`` (and, with ``spectrum``, the squared
         singular values and dampings into it); returns (velocity scale,
-        number of singular values), the number -1 on a non-finite
-        sequence."""
+        number of singular values, joints held at a limit bound), the number
+        -1 on a non-finite sequence or angle."""
         return _kernels.jinv_solve(
             sequence, self._row_scale, self._inverse_velocity_limits,
             self._inverse_threshold_sq, self._max_damping_sq,
             self._primary_rows if self._priority == "strict" else self._rows,
-            qdot, spectrum)
+            qdot, spectrum, th if self._position_limits is not None else None,
+            self._position_limits, self._limit_time_constant)
 
-    def _diagnose(self, sequence, out):
+    def _angles(self, context):
+        return None if self._th is None else self._th.Eval(context)
+
+    def _diagnose(self, sequence, th, out):
         n = self._n
         spectrum = np.empty(2 * n)
-        scale, count = self._solve(sequence, np.empty(n), spectrum)
+        scale, count, _ = self._solve(sequence, th, np.empty(n), spectrum)
         out[:] = 0.0
         if count < 0:
             out[_FAULT] = 1.0
@@ -199,9 +241,15 @@ class JacobianInverse(LeafSystem):
         out[_SCALE] = scale
 
     def _calc_vel(self, context, output):
-        self._solve(self._y_jacob.Eval(context), output.get_mutable_value(),
-                    None)
+        self._solve(self._y_jacob.Eval(context), self._angles(context),
+                    output.get_mutable_value(), None)
 
     def _calc_diagnostics(self, context, output):
-        self._diagnose(self._y_jacob.Eval(context), output.get_mutable_value())
+        self._diagnose(self._y_jacob.Eval(context), self._angles(context),
+                       output.get_mutable_value())
+
+
+def _flat(values):
+    return (None if values is None
+            else np.ascontiguousarray(values, dtype=float).ravel())
 
