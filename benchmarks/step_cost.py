@@ -13,8 +13,9 @@ step of:
       one of them a 1 ms discrete update (the shape of the figure with no
       arithmetic);
 
-then the same figure with the dynamic arm and with the Meshcat display on,
-and prints the table and the ratios a/b and a/c.
+then the same figure with the dynamic arm, with the Meshcat display on and
+with jinv keeping to the joint limits, and prints the table and the ratios
+a/b and a/c.
 """
 
 import argparse
@@ -52,8 +53,10 @@ def figure_scenario(kind="kinematic"):
     return scenario
 
 
-def make_figure(kind="kinematic", meshcat=None):
-    return MakeRmrcDiagram(figure_scenario(kind), meshcat)
+def make_figure(kind="kinematic", meshcat=None, joint_limits=False):
+    scenario = figure_scenario(kind)
+    scenario.jinv.joint_limits = joint_limits
+    return MakeRmrcDiagram(scenario, meshcat)
 
 
 def make_drake_diff_ik():
@@ -151,9 +154,12 @@ def main():
         from pydrake.geometry import Meshcat
         dynamic = make_figure("dynamic")
         displayed = make_figure(meshcat=Meshcat())
+        limited = make_figure(joint_limits=True)
         cases["figure, dynamic arm"] = lambda: per_step_us(dynamic, args.steps)
         cases["figure, kinematic + display"] = lambda: per_step_us(
             displayed, args.steps)
+        cases["figure, kinematic + joint limits"] = lambda: per_step_us(
+            limited, args.steps)
     samples = {name: [] for name in cases}
     for name, run in cases.items():  # warm-up
         run()

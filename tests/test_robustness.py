@@ -172,6 +172,30 @@ def test_jinv_output_always_finite_and_within_speed_limits(values, weights):
 
 
 @settings(max_examples=2000, derandomize=True, deadline=None)
+@given(st.lists(finite, min_size=104, max_size=104),
+       st.lists(st.sampled_from([0.0, 1e-9, 0.01, 1.0, 100.0]), min_size=13,
+                max_size=13),
+       st.lists(st.floats(-1.05, 1.05), min_size=7, max_size=7),
+       st.sampled_from(["weighted", "strict"]))
+def test_jinv_with_joint_limits_keeps_every_bound(values, weights, where,
+                                                  priority):
+    limits = POSITION_LIMITS - np.deg2rad(1.0)
+    q = np.array(where) * limits   # some beyond the limits
+    table = np.array(values).reshape(13, 8) * np.array(weights)[:, None]
+    jinv = JacobianInverse(priority=priority, position_limits=limits)
+    qdot = jinv.solve(table.reshape(-1), q)
+    toward_upper = np.maximum((limits - q) / 0.2, 0.0)
+    toward_lower = np.minimum((-limits - q) / 0.2, 0.0)
+    violated = not (
+        np.all(np.isfinite(qdot))
+        and np.all(np.abs(qdot) <= VELOCITY_LIMITS * (1 + 1e-12))
+        and np.all(qdot <= toward_upper + 1e-12)
+        and np.all(qdot >= toward_lower - 1e-12))
+    count("jinv with joint limits, random sequences and angles", violated)
+    assert not violated
+
+
+@settings(max_examples=2000, derandomize=True, deadline=None)
 @given(st.lists(st.floats(-np.pi, np.pi), min_size=7, max_size=7),
        st.lists(st.floats(-np.pi, np.pi), min_size=7, max_size=7),
        st.floats(0.05, 5.0), st.floats(1.0, 2000.0), st.floats(1.0, 1000.0))
@@ -200,12 +224,14 @@ def test_frm_ctrl_speed_never_exceeds_v_m(q_ref, q_cur, k_pv, v_m, k_pr):
 _CLOSED_LOOP_DIAGRAMS = {}
 
 
-def closed_loop_diagram(kind):
-    if kind not in _CLOSED_LOOP_DIAGRAMS:
+def closed_loop_diagram(kind, joint_limits):
+    key = (kind, joint_limits)
+    if key not in _CLOSED_LOOP_DIAGRAMS:
         scenario = LoadScenario()
         scenario.arm.kind = kind
-        _CLOSED_LOOP_DIAGRAMS[kind] = MakeRmrcDiagram(scenario, log=True)
-    return _CLOSED_LOOP_DIAGRAMS[kind]
+        scenario.jinv.joint_limits = joint_limits
+        _CLOSED_LOOP_DIAGRAMS[key] = MakeRmrcDiagram(scenario, log=True)
+    return _CLOSED_LOOP_DIAGRAMS[key]
 
 
 
@@ -228,11 +254,12 @@ angle = st.floats(-180.0, 180.0)
     joint_weight=st.sampled_from([0.0, 0.05, 0.3, 1.0]),
     joint_velocity=st.lists(st.floats(-1.0, 1.0), min_size=7, max_size=7),
     kind=st.sampled_from(["kinematic", "kinematic", "dynamic"]),
+    joint_limits=st.booleans(),
 )
 def test_closed_loop_never_nan_never_past_a_limit(
         dq, base_xyz, base_rpy, tool_xyz, tool_rpy, k_pv, v_m, k_pr,
-        joint_weight, joint_velocity, kind):
-    diagram = closed_loop_diagram(kind)
+        joint_weight, joint_velocity, kind, joint_limits):
+    diagram = closed_loop_diagram(kind, joint_limits)
     root = diagram.CreateDefaultContext()
 
     def service(name):
