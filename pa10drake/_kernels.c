@@ -113,6 +113,16 @@ static int all_finite_values(const double *x, Py_ssize_t n)
     return 1;
 }
 
+static int any_nonzero_values(const double *x, Py_ssize_t n)
+{
+    for (Py_ssize_t i = 0; i < n; ++i) {
+        if (x[i] != 0.0) {
+            return 1;
+        }
+    }
+    return 0;
+}
+
 static int check_count(Py_ssize_t nargs, Py_ssize_t expected,
                        const char *name)
 {
@@ -413,12 +423,8 @@ static PyObject *weight_rows(PyObject *self, PyObject *const *args,
             goto done;
         }
     }
-    int any = 0;
-    for (Py_ssize_t i = 0; i < rows; ++i) {
-        any |= w[i] != 0.0;
-    }
     double *block = out + first * cols;
-    if (in == NULL || !any) {
+    if (in == NULL || !any_nonzero_values(w, rows)) {
         memset(block, 0, sizeof(double) * rows * cols);
     } else {
         for (Py_ssize_t i = 0; i < rows; ++i) {
@@ -844,11 +850,7 @@ static int active_rows(const double *src, const double *scale, int first,
     int kept = 0;
     for (int i = first; i < first + count; ++i) {
         const double *row = src + (size_t)i * (n + 1);
-        int any = 0;
-        for (int c = 0; c <= n; ++c) {
-            any |= row[c] != 0.0;
-        }
-        if (!any) {
+        if (!any_nonzero_values(row, n + 1)) {
             continue;
         }
         double *out = dst + (size_t)kept * (n + 1);
@@ -1099,42 +1101,32 @@ done:
     return result;
 }
 
-static PyObject *all_finite(PyObject *self, PyObject *const *args,
-                            Py_ssize_t nargs)
+/* predicate(values) -> bool, for one vector argument. */
+static PyObject *test_values(PyObject *const *args, Py_ssize_t nargs,
+                             const char *name,
+                             int (*predicate)(const double *, Py_ssize_t))
 {
-    if (check_count(nargs, 1, "all_finite") < 0) {
+    if (check_count(nargs, 1, name) < 0) {
         return NULL;
     }
     Buffer b[1] = {{{0}}};
     Py_ssize_t n = 0;
     const double *x = vector(args[0], &b[0], 0, -1, "values", &n);
-    PyObject *result = NULL;
-    if (x != NULL) {
-        result = PyBool_FromLong(all_finite_values(x, n));
-    }
+    PyObject *result = x ? PyBool_FromLong(predicate(x, n)) : NULL;
     release(b, 1);
     return result;
+}
+
+static PyObject *all_finite(PyObject *self, PyObject *const *args,
+                            Py_ssize_t nargs)
+{
+    return test_values(args, nargs, "all_finite", all_finite_values);
 }
 
 static PyObject *any_nonzero(PyObject *self, PyObject *const *args,
                              Py_ssize_t nargs)
 {
-    if (check_count(nargs, 1, "any_nonzero") < 0) {
-        return NULL;
-    }
-    Buffer b[1] = {{{0}}};
-    Py_ssize_t n = 0;
-    const double *x = vector(args[0], &b[0], 0, -1, "values", &n);
-    PyObject *result = NULL;
-    if (x != NULL) {
-        int any = 0;
-        for (Py_ssize_t i = 0; i < n; ++i) {
-            any |= x[i] != 0.0;
-        }
-        result = PyBool_FromLong(any);
-    }
-    release(b, 1);
-    return result;
+    return test_values(args, nargs, "any_nonzero", any_nonzero_values);
 }
 
 static PyMethodDef methods[] = {
