@@ -76,10 +76,17 @@ def _wait_for_ctrl_c(meshcat):
         print()
 
 
+def _waypoint_text(scenario, move, move_context):
+    """"waypoint i/n" of move, or "" when the target comes from sliders."""
+    if scenario.target_input != "waypoints":
+        return ""
+    return (f"waypoint {move.waypoint_index(move_context) + 1}/"
+            f"{len(scenario.waypoints)}")
+
+
 def _run(simulator, scenario, move, move_context):
     """Advances to the scenario's duration, with a progress line when the
     run is slower than real time; returns the wall time."""
-    waypoint_count = len(scenario.waypoints)
     start = time.monotonic()
     last_report = start
     t = 0.0
@@ -90,9 +97,9 @@ def _run(simulator, scenario, move, move_context):
         now = time.monotonic()
         if now - last_report >= 1.0 and now - start > t * 1.05:
             last_report = now
-            line = (f"t = {t:6.1f} / {scenario.duration:.1f} s   waypoint "
-                    f"{move.waypoint_index(move_context) + 1}/"
-                    f"{waypoint_count}   {t / (now - start):.2f}× real time")
+            line = (f"t = {t:6.1f} / {scenario.duration:.1f} s   "
+                    f"{_waypoint_text(scenario, move, move_context)}   "
+                    f"{t / (now - start):.2f}× real time")
             print(("\r" if interactive else "") + line,
                   end="" if interactive else "\n", file=sys.stderr,
                   flush=True)
@@ -133,7 +140,8 @@ def _execute(args, scenario, *, command) -> int:
             f"{scenario.arm.lcm_url} within {scenario.arm.wait_timeout} s; "
             f"is `pa10drake driver --emulate` running?") from None
     context = simulator.get_context()
-    move = diagram.GetSubsystemByName("move")
+    move = diagram.GetSubsystemByName(
+        "move" if scenario.target_input == "waypoints" else "pose_slider")
     move_context = move.GetMyContextFromRoot(context)
     late = _count_late_steps(simulator, scenario) if hardware else None
 
@@ -154,9 +162,8 @@ def _execute(args, scenario, *, command) -> int:
     if want_log:
         arrays = _collect_log(diagram, context)
         arrivals = int(np.sum(np.diff(arrays["state"]) > 0.5))
-        print(f"arrivals: {arrivals}; final waypoint "
-              f"{move.waypoint_index(move_context) + 1}/"
-              f"{len(scenario.waypoints)}")
+        print(f"arrivals: {arrivals}; final "
+              f"{_waypoint_text(scenario, move, move_context) or 'target'}")
         if args.log is not None:
             np.savez(args.log, **arrays)
             print(f"log: {args.log}")

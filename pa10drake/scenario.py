@@ -19,6 +19,7 @@ from pa10drake.pa10 import NUM_JOINTS, POSITION_LIMITS
 
 ARM_KINDS = ("kinematic", "dynamic", "hardware")
 JOINT_INPUTS = ("constant", "sliders", "posture", "elbow")
+TARGET_INPUTS = ("waypoints", "sliders")
 PRIORITIES = ("weighted", "strict")
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
 
@@ -129,6 +130,10 @@ class Scenario:
     jinv: InverseParams = field(default_factory=InverseParams)
     posture: PostureParams = field(default_factory=PostureParams)
     elbow: ElbowParams = field(default_factory=ElbowParams)
+    # Where frm_ctrl's target comes from: move with the "waypoints" below,
+    # or Meshcat "sliders" for x y z roll pitch yaw (pose teleoperation,
+    # which takes no waypoints).
+    target_input: str = "waypoints"
     waypoints: list[Pose] = field(default_factory=_default_waypoints)
     dwell_time: float = 0.5
     loop_waypoints: bool = False
@@ -213,6 +218,11 @@ def ValidateScenario(scenario: Scenario) -> Scenario:
     _check(np.isfinite(scenario.elbow.amplitude_deg),
            f"elbow.amplitude_deg must be finite, got "
            f"{scenario.elbow.amplitude_deg}")
+    _check(scenario.target_input in TARGET_INPUTS,
+           f"target_input must be one of {TARGET_INPUTS}, got "
+           f"{scenario.target_input!r}")
+    _check(scenario.target_input != "sliders" or not scenario.waypoints,
+           "target_input 'sliders' takes no waypoints (set waypoints: [])")
     for i, pose in enumerate(scenario.waypoints):
         _check_pose(pose, f"waypoints[{i}]")
     _check(np.isfinite(scenario.dwell_time) and scenario.dwell_time >= 0,

@@ -7,12 +7,14 @@ import numpy as np
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
+from pa10drake.frames import compose_frames
 from pa10drake.pa10 import POSITION_LIMITS
 from pa10drake.scenario import LoadScenario, Scenario, ValidateScenario
 from pa10drake.systems import (
     ArmSimulator, CoordinateTransform, ForwardKinematics, FrameController,
     ElbowSwivel, JacobianInverse, JacobianTransform, JointJacobian, Mixer,
-    MoveCommand, Pa10Display, Pa10Hardware, PostureTask, VelocitySliders)
+    MoveCommand, Pa10Display, Pa10Hardware, PoseSliders, PostureTask,
+    VelocitySliders)
 
 # Loggers MakeRmrcDiagram(log=True) adds: name → (system, output port).
 LOGGED_SIGNALS = {
@@ -28,7 +30,7 @@ LOGGED_SIGNALS = {
 @dataclasses.dataclass
 class RmrcSystems:
     """The systems AddRmrc added, by seed name."""
-    move: MoveCommand
+    move: MoveCommand | PoseSliders  # the target: waypoints or sliders
     frm_ctrl: FrameController
     coord_trans: CoordinateTransform
     pa10fk: ForwardKinematics
@@ -58,6 +60,16 @@ def ArmAnglesPort(arm):
     return arm.GetOutputPort("th2" if arm.HasOutputPort("th2") else "th")
 
 
+def StartHandFrame(scenario: Scenario) -> np.ndarray:
+    """The tool frame in the world (12 values, mm) at the scenario's start
+    posture, base and tool."""
+    fk = ForwardKinematics(tool=scenario.tool.frame())
+    context = fk.CreateDefaultContext()
+    fk.GetInputPort("th").FixValue(context, scenario.initial_positions())
+    return compose_frames(scenario.base_in_world.frame(),
+                          fk.GetOutputPort("frame").Eval(context))
+
+
 def _make_jinv(params) -> JacobianInverse:
     if not params.joint_limits:
         return JacobianInverse(priority=params.priority)
@@ -75,9 +87,15 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
     arm.th2 → pa10fk. The base-in-world frame goes to coord_trans and
     tr_jacob, the tool to pa10fk, targets are in the world frame. With
     ``joint_input: sliders`` j_jacob is fed by Meshcat sliders (``slider``),
-    which needs ``meshcat``. ``prefix`` goes before every system's name, so
+    with ``target_input: sliders`` the target by pose sliders
+    (``pose_slider``, in move's place, starting at the hand's start pose);
+    both need ``meshcat``. With ``jinv: {joint_limits: true}`` the arm's
+    angles go to jinv too. ``prefix`` goes before every system's name, so
     several arms can share one builder (e.g. "arm1/", "arm2/")."""
     ValidateScenario(scenario)
+    if scenario.target_input == "sliders" and meshcat is None:
+        raise ValueError("scenario: target_input 'sliders' needs Meshcat "
+                         "(run without --no-meshcat)")
     if scenario.joint_input == "sliders":
         if meshcat is None:
             raise ValueError("scenario: joint_input 'sliders' needs Meshcat "
@@ -97,13 +115,17 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
             np.asarray(scenario.joint_velocity, float))
         joint_source.set_name("joint_velocity")
     X_WB = scenario.base_in_world.frame()
+    if scenario.target_input == "sliders":
+        target_source = PoseSliders(meshcat, StartHandFrame(scenario))
+    else:
+        target_source = MoveCommand(
+            waypoints=[w.frame() for w in scenario.waypoints],
+            dwell_time=scenario.dwell_time, loop=scenario.loop_waypoints,
+            period=scenario.time_step)
     params = scenario.frm_ctrl
     add = builder.AddSystem
     systems = RmrcSystems(
-        move=add(MoveCommand(
-            waypoints=[w.frame() for w in scenario.waypoints],
-            dwell_time=scenario.dwell_time, loop=scenario.loop_waypoints,
-            period=scenario.time_step)),
+        move=add(target_source),
         frm_ctrl=add(FrameController(
             k_pv=params.k_pv, v_m=params.v_m, k_pr=params.k_pr,
             tolerance=params.tolerance)),
@@ -127,7 +149,9 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
     connect(s.pa10fk.GetOutputPort("frame"), s.coord_trans.GetInputPort("in"))
     connect(s.coord_trans.GetOutputPort("out"),
             s.frm_ctrl.GetInputPort("cur_frm"))
-    connect(s.frm_ctrl.GetOutputPort("state"), s.move.GetInputPort("state"))
+    if s.move.HasInputPort("state"):  # move advances through waypoints
+        connect(s.frm_ctrl.GetOutputPort("state"),
+                s.move.GetInputPort("state"))
     connect(s.frm_ctrl.GetOutputPort("vel"), s.tr_jacob.GetInputPort("vel"))
     connect(s.pa10fk.GetOutputPort("jacob"), s.tr_jacob.GetInputPort("jacob"))
     connect(s.tr_jacob.GetOutputPort("y_jacob"),
@@ -170,7 +194,7 @@ def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
             tool=scenario.tool.frame()))
         builder.Connect(systems.arm.GetOutputPort("th"),
                         display.GetInputPort("th"))
-        if scenario.waypoints:
+        if scenario.waypoints or scenario.target_input == "sliders":
             builder.Connect(systems.move.GetOutputPort("frame"),
                             display.GetInputPort("target"))
     if log:

@@ -16,8 +16,9 @@ from pydrake.systems.analysis import Simulator
 from browser import arm_blue_pixels, chromium, screenshot
 from pa10drake.pa10 import JOINT_NAMES, VELOCITY_LIMITS
 from pa10drake.scenario import LoadScenario
-from pa10drake.station import MakeRmrcDiagram
-from pa10drake.systems import Pa10Display, VelocitySliders
+from pa10drake.frames import frame_from_transform
+from pa10drake.station import MakeRmrcDiagram, StartHandFrame
+from pa10drake.systems import Pa10Display, PoseSliders, VelocitySliders
 from pa10drake.systems.velocity_sliders import SPEC_DEFAULT_CHANNEL
 
 needs_chromium = pytest.mark.skipif(
@@ -106,6 +107,75 @@ def test_joint_teleop_sliders_drive_the_arm(meshcat):
     assert moved[4] == pytest.approx(1.0, abs=0.01)
     np.testing.assert_allclose(np.delete(moved, 4), 0.0, atol=1e-9)
     meshcat.DeleteAddedControls()
+
+
+def test_pose_sliders_start_at_the_frame_follow_the_sliders_and_go_home(
+        meshcat):
+    from pydrake.math import RigidTransform, RollPitchYaw
+    start = frame_from_transform(RigidTransform(
+        RollPitchYaw(np.deg2rad([170.0, -20.0, 33.3])), [0.6, -0.2, 0.9]))
+    sliders = PoseSliders(meshcat, start)
+    assert sliders.get_name() == "pose_slider"
+    simulator = Simulator(sliders)
+    context = simulator.get_mutable_context()
+    frame = sliders.GetOutputPort("frame")
+    # At the start frame, to the sliders' 0.1 mm and 0.1° steps.
+    np.testing.assert_allclose(frame.Eval(context)[9:], start[9:], atol=0.05)
+    np.testing.assert_allclose(frame.Eval(context)[:9], start[:9],
+                               atol=np.deg2rad(0.1))
+    meshcat.SetSliderValue("x (mm)", 750.0)
+    meshcat.SetSliderValue("yaw (deg)", -90.0)
+    simulator.AdvanceTo(0.01)
+    moved = frame.Eval(context)
+    assert moved[9] == pytest.approx(750.0)
+    expected = RollPitchYaw(np.deg2rad([170.0, -20.0, -90.0])
+                            ).ToRotationMatrix().matrix()
+    np.testing.assert_allclose(moved[:9], expected.reshape(-1),
+                               atol=np.deg2rad(0.1))
+    click(meshcat, "home")
+    deadline = time.monotonic() + 5
+    while meshcat.GetButtonClicks("home") < 1 and time.monotonic() < deadline:
+        time.sleep(0.01)
+    simulator.AdvanceTo(0.02)
+    np.testing.assert_allclose(frame.Eval(context)[9:], start[9:], atol=0.05)
+    simulator.AdvanceTo(0.2)
+    assert meshcat.GetSliderValue("x (mm)") == pytest.approx(600.0)
+    meshcat.DeleteAddedControls()
+
+
+def test_pose_teleop_moves_the_hand_to_the_sliders(meshcat):
+    scenario = LoadScenario("diagrams/pose_teleop.yaml")
+    diagram = MakeRmrcDiagram(scenario, meshcat, log=True)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(1.0)
+    context = simulator.get_context()
+
+    def log(name):
+        return diagram.GetSubsystemByName(f"log_{name}").FindLog(
+            context).data()
+
+    start = StartHandFrame(scenario)
+    # Untouched sliders: the arm waits (settling only the sliders' rounding).
+    assert np.abs(log("frame")[9:] - start[9:, None]).max() < 0.1
+    meshcat.SetSliderValue("z (mm)", meshcat.GetSliderValue("z (mm)") - 100)
+    meshcat.SetSliderValue("yaw (deg)",
+                           meshcat.GetSliderValue("yaw (deg)") + 20)
+    simulator.AdvanceTo(9.0)
+    frame, target = log("frame")[:, -1], log("target")[:, -1]
+    assert target[11] == pytest.approx(start[11] - 100, abs=0.05)
+    assert log("state")[0, -1] == 1.0   # arrived
+    assert np.linalg.norm(frame[9:] - target[9:]) < 1.0
+    meshcat.DeleteAddedControls()
+
+
+def test_pose_teleop_needs_meshcat_and_no_waypoints():
+    with pytest.raises(ValueError, match="target_input 'sliders' needs "
+                                         "Meshcat"):
+        MakeRmrcDiagram(LoadScenario("diagrams/pose_teleop.yaml"))
+    with pytest.raises(ValueError, match="takes no waypoints"):
+        LoadScenario(data="target_input: sliders\n")
+    with pytest.raises(ValueError, match="target_input must be one of"):
+        LoadScenario(data="target_input: joystick\n")
 
 
 def test_display_draws_arm_target_tool_and_trail(meshcat):

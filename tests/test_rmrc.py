@@ -156,6 +156,22 @@ def test_scenario_file_is_the_embedded_default():
     assert LoadScenario(REPO / "diagrams" / "simulation.yaml") == LoadScenario()
 
 
+@pytest.mark.parametrize("name", sorted(
+    p.name for p in (REPO / "diagrams").glob("*.yaml")))
+def test_every_scenario_file_loads_and_steps(name):
+    scenario = LoadScenario(REPO / "diagrams" / name)
+    if scenario.arm.kind == "hardware":  # needs a driver: tests/test_hardware
+        return
+    from pydrake.geometry import Meshcat
+    meshcat = Meshcat() if scenario.meshcat else None
+    diagram = MakeRmrcDiagram(scenario, meshcat, log=True)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.05)
+    th = diagram.GetSubsystemByName("log_th").FindLog(
+        simulator.get_context()).data()
+    assert np.all(np.isfinite(th)) and th.shape[1] >= 50
+
+
 def test_scenario_refuses_bad_input():
     with pytest.raises(ValueError, match="unknown"):
         LoadScenario(data="no_such_field: 1\n")

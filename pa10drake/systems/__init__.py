@@ -16,6 +16,7 @@ from pa10drake.systems.joint_integrator import JointIntegrator
 from pa10drake.systems.joint_jacobian import JointJacobian
 from pa10drake.systems.mixer import Mixer
 from pa10drake.systems.move_command import MoveCommand
+from pa10drake.systems.pose_sliders import PoseSliders
 from pa10drake.systems.posture_task import PostureTask
 from pa10drake.systems.velocity_sliders import VelocitySliders
 
@@ -24,5 +25,5 @@ __all__ = [
     "FrameController", "JacobianInverse", "JacobianTransform",
     "JointIntegrator", "JointJacobian", "Mixer", "MoveCommand", "Pa10Display",
     "Pa10CommandSender", "Pa10Hardware", "Pa10Markers", "Pa10StatusReceiver",
-    "VelocitySliders",
+    "PoseSliders", "VelocitySliders",
 ]

@@ -1,0 +1,19 @@
+# Pose teleoperation: six Meshcat sliders (x, y, z in mm, roll, pitch, yaw
+# in degrees, the world frame) give frm_ctrl its target in move's place; they
+# start at the hand's pose, so the arm waits for a slider to move. "home"
+# puts them back. jinv keeps to the joint limits and the posture task
+# (strict priority) keeps the redundant joints near the start posture.
+time_step: 0.001
+duration: 600.0
+initial_joint_angles_deg: [0.0, 30.0, 0.0, 90.0, 0.0, 60.0, 0.0]
+base_in_world: {xyz_mm: [400.0, 200.0, 100.0], rpy_deg: [0.0, 0.0, 30.0]}
+tool: {xyz_mm: [0.0, 0.0, 150.0], rpy_deg: [0.0, 180.0, 45.0]}
+target_input: sliders
+waypoints: []
+joint_input: posture
+posture: {nominal_deg: [0.0, 30.0, 0.0, 90.0, 0.0, 60.0, 0.0], gain: 0.5}
+mixer:
+  joint: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
+jinv: {priority: strict, joint_limits: true}
+arm: {kind: kinematic}
+meshcat: true
