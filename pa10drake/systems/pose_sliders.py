@@ -3,9 +3,9 @@
 import numpy as np
 
 from pydrake.math import RollPitchYaw, RotationMatrix
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from pa10drake.frames import frame_from_rotation_position, validate_frame
+from pa10drake.systems.reset_sliders import ResetSliders
 
 HOME_BUTTON = "home"
 # Slider labels: position in mm, then roll, pitch, yaw in degrees (about
@@ -15,7 +15,7 @@ LABELS = ("x (mm)", "y (mm)", "z (mm)", "roll (deg)", "pitch (deg)",
 STEP = 0.1  # mm or degrees: Meshcat rounds a slider's value to its step
 
 
-class PoseSliders(LeafSystem):
+class PoseSliders(ResetSliders):
     """Six Meshcat sliders, x y z and roll pitch yaw, for the target frame.
 
     .. pydrake_system::
@@ -34,50 +34,26 @@ class PoseSliders(LeafSystem):
     """
 
     def __init__(self, meshcat, frame, *, reach_mm=800.0, poll_period=0.05):
-        super().__init__()
-        self.set_name("pose_slider")
         frame = validate_frame(frame, "pose_slider frame")
         if not (np.isfinite(reach_mm) and reach_mm > 0):
             raise ValueError(f"pose_slider: reach_mm must be > 0, got "
                              f"{reach_mm}")
-        self._meshcat = meshcat
         rpy = RollPitchYaw(RotationMatrix(frame[:9].reshape(3, 3))).vector()
-        self._home = np.round(np.r_[frame[9:], np.rad2deg(rpy)] / STEP) * STEP
-        self._home_frame = _frame_of(self._home)
-        for i, (label, value) in enumerate(zip(LABELS, self._home)):
-            low, high = ((value - reach_mm, value + reach_mm) if i < 3
-                         else (-180.0, 180.0))
-            meshcat.AddSlider(label, low, high, STEP, value)
-        meshcat.AddButton(HOME_BUTTON)
-        self._clicks_index = self.DeclareDiscreteState(BasicVector([0.0]))
-        self.DeclarePeriodicDiscreteUpdateEvent(poll_period, 0.0,
-                                                self._poll_home)
+        home = np.round(np.r_[frame[9:], np.rad2deg(rpy)] / STEP) * STEP
+        sliders = [(label, value - reach_mm, value + reach_mm, STEP)
+                   if i < 3 else (label, -180.0, 180.0, STEP)
+                   for i, (label, value) in enumerate(zip(LABELS, home))]
+        super().__init__(meshcat, sliders, home, HOME_BUTTON,
+                         poll_period=poll_period)
+        self.set_name("pose_slider")
+        self._home_frame = _frame_of(home)
         self._frame = self.DeclareVectorOutputPort(
             "frame", 12, self._calc_frame,
             prerequisites_of_calc={self.time_ticket(), self.xd_ticket()})
 
-    def labels(self):
-        return list(LABELS)
-
-    def _home_pending(self, context) -> bool:
-        seen = context.get_discrete_state(self._clicks_index).get_value()[0]
-        return self._meshcat.GetButtonClicks(HOME_BUTTON) > seen
-
-    def _poll_home(self, context, discrete_state):
-        if not self._home_pending(context):
-            return EventStatus.DidNothing()
-        for label, value in zip(LABELS, self._home):
-            self._meshcat.SetSliderValue(label, value)
-        discrete_state.get_mutable_vector(self._clicks_index).SetAtIndex(
-            0, self._meshcat.GetButtonClicks(HOME_BUTTON))
-        return EventStatus.Succeeded()
-
     def _calc_frame(self, context, output):
-        if self._home_pending(context):
-            output.SetFromVector(self._home_frame)
-            return
-        output.SetFromVector(_frame_of(
-            [self._meshcat.GetSliderValue(label) for label in LABELS]))
+        output.SetFromVector(self._home_frame if self.reset_pending(context)
+                             else _frame_of(self.slider_values()))
 
 
 def _frame_of(values):

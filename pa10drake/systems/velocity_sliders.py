@@ -2,9 +2,8 @@
 
 import numpy as np
 
-from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
-
 from pa10drake.pa10 import JOINT_NAMES, VELOCITY_LIMITS
+from pa10drake.systems.reset_sliders import ResetSliders
 
 # The specification's channel: label, min, max, step, panel size (the last
 # sized the old GUI's window; Meshcat ignores it).
@@ -43,7 +42,7 @@ def _checked_channels(channels):
     return checked
 
 
-class VelocitySliders(LeafSystem):
+class VelocitySliders(ResetSliders):
     """Meshcat sliders, one per channel, on one output vector.
 
     .. pydrake_system::
@@ -61,43 +60,18 @@ class VelocitySliders(LeafSystem):
     """
 
     def __init__(self, meshcat, channels=None, *, poll_period=0.05):
-        super().__init__()
-        self.set_name("slider")
-        self._meshcat = meshcat
-        self._channels = _checked_channels(
+        channels = _checked_channels(
             DefaultChannels() if channels is None else channels)
-        self._zeros = np.array([min(max(0.0, low), high)
-                                for _, low, high, _ in self._channels])
-        for (label, low, high, step), zero in zip(self._channels,
-                                                  self._zeros):
-            meshcat.AddSlider(label, low, high, step, zero)
-        meshcat.AddButton(STOP_BUTTON)
-        self._clicks_index = self.DeclareDiscreteState(BasicVector([0.0]))
-        self.DeclarePeriodicDiscreteUpdateEvent(poll_period, 0.0,
-                                                self._poll_stop)
+        zeros = np.array([min(max(0.0, low), high)
+                          for _, low, high, _ in channels])
+        super().__init__(meshcat, channels, zeros, STOP_BUTTON,
+                         poll_period=poll_period)
+        self.set_name("slider")
+        self._zeros = zeros
         self._out = self.DeclareVectorOutputPort(
-            "out", len(self._channels), self._calc_out,
+            "out", len(channels), self._calc_out,
             prerequisites_of_calc={self.time_ticket(), self.xd_ticket()})
 
-    def labels(self):
-        return [label for label, *_ in self._channels]
-
-    def _stop_pending(self, context) -> bool:
-        seen = context.get_discrete_state(self._clicks_index).get_value()[0]
-        return self._meshcat.GetButtonClicks(STOP_BUTTON) > seen
-
-    def _poll_stop(self, context, discrete_state):
-        if not self._stop_pending(context):
-            return EventStatus.DidNothing()
-        for (label, *_), zero in zip(self._channels, self._zeros):
-            self._meshcat.SetSliderValue(label, zero)
-        discrete_state.get_mutable_vector(self._clicks_index).SetAtIndex(
-            0, self._meshcat.GetButtonClicks(STOP_BUTTON))
-        return EventStatus.Succeeded()
-
     def _calc_out(self, context, output):
-        if self._stop_pending(context):
-            output.SetFromVector(self._zeros)
-            return
-        output.SetFromVector([self._meshcat.GetSliderValue(label)
-                              for label, *_ in self._channels])
+        output.SetFromVector(self._zeros if self.reset_pending(context)
+                             else self.slider_values())
