@@ -123,6 +123,17 @@ static int any_nonzero_values(const double *x, Py_ssize_t n)
     return 0;
 }
 
+/* A 6 × n Jacobian's n from its size; -1 (and an error) if not 6 × n. */
+static Py_ssize_t jacobian_columns(Py_ssize_t size, const char *what)
+{
+    if (size < 6 || size % 6 != 0) {
+        PyErr_Format(PyExc_ValueError, "%s: expected 6 x n values, got %zd",
+                     what, size);
+        return -1;
+    }
+    return size / 6;
+}
+
 static int check_count(Py_ssize_t nargs, Py_ssize_t expected,
                        const char *name)
 {
@@ -314,9 +325,9 @@ static PyObject *jacobian_rows(PyObject *self, PyObject *const *args,
     const double *vel = T ? vector(args[1], &b[1], 0, 6, "vel", NULL) : NULL;
     const double *J = vel ? vector(args[2], &b[2], 0, -1, "jacob", &size)
                           : NULL;
-    Py_ssize_t n = size / 6;
-    double *out = J ? vector(args[3], &b[3], 1, 6 * (n + 1), "y_jacob", NULL)
-                    : NULL;
+    Py_ssize_t n = J ? jacobian_columns(size, "jacob") : -1;
+    double *out = n > 0
+        ? vector(args[3], &b[3], 1, 6 * (n + 1), "y_jacob", NULL) : NULL;
     if (out != NULL) {
         for (int block = 0; block < 2; ++block) {
             const double *Jb = J + 3 * block * n;
@@ -354,9 +365,9 @@ static PyObject *tool_kinematics(PyObject *self, PyObject *const *args,
                          : NULL;
     double *jacob = frame ? vector(args[4], &b[2], 1, -1, "jacob", &size)
                           : NULL;
-    Py_ssize_t n = size / 6;
+    Py_ssize_t n = jacob ? jacobian_columns(size, "jacob") : -1;
     double *J = NULL;
-    if (jacob == NULL || matrix(args[0], 3, 4, X, "X_BF") < 0) {
+    if (n < 0 || matrix(args[0], 3, 4, X, "X_BF") < 0) {
         goto done;
     }
     J = malloc(sizeof(double) * 6 * (size_t)(n > 0 ? n : 1));
@@ -973,6 +984,11 @@ static PyObject *jinv_solve(PyObject *self, PyObject *const *args,
     Py_ssize_t primary_rows = PyLong_AsSsize_t(args[5]);
     double time_constant = PyFloat_AsDouble(args[10]);
     if (PyErr_Occurred()) {
+        goto done;
+    }
+    if (n < 1) {
+        PyErr_SetString(PyExc_ValueError, "jinv_solve: need at least one "
+                        "joint (inverse_limits)");
         goto done;
     }
     if (primary_rows < 1 || primary_rows > rows) {

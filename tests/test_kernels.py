@@ -249,5 +249,14 @@ def test_kernels_refuse_wrong_buffers_by_name():
     with pytest.raises(ValueError, match="X_BF: expected a 3 x 4"):
         _kernels.tool_kinematics(np.zeros((4, 4)), np.zeros((6, 7)), frame,
                                  np.empty(12), np.empty(42))
+    with pytest.raises(ValueError, match="jacob: expected 6 x n values"):
+        _kernels.jacobian_rows(frame, np.zeros(6), np.zeros(43),
+                               np.empty(48))
+    with pytest.raises(ValueError, match="jacob: expected 6 x n values"):
+        _kernels.tool_kinematics(np.zeros((3, 4)), np.zeros((6, 7)), frame,
+                                 np.empty(12), np.empty(41))
+    with pytest.raises(ValueError, match="at least one joint"):
+        _kernels.jinv_solve(np.zeros(13), np.ones(13), np.ones(0), 1.0, 1.0,
+                            13, np.empty(0), None, None, None, 1.0)
     with pytest.raises(TypeError, match="takes 5 arguments"):
         _kernels.frame_control(frame, frame)
