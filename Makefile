@@ -11,7 +11,7 @@ export DRAKE_DEPRECATION_RUNTIME_SEVERITY = error
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml pa10drake/_kernels.c
+$(STAMP): pyproject.toml setup.py pa10drake/_kernels.c
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -e '.[test]'

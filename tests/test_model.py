@@ -95,11 +95,15 @@ def test_model_loads_from_an_installed_wheel(tmp_path):
         for module in ("systems/hardware.py", "driver/driver.py",
                        "lcmtypes/lcmt_pa10_status.py"):
             assert f"pa10drake/{module}" in names
+        # The compiled per-step arithmetic is in the wheel.
+        assert any(n.startswith("pa10drake/_kernels.") and n.endswith(".so")
+                   for n in names)
         archive.extractall(site)
     script = (
-        "import pa10drake, pa10drake.pa10 as m;"
+        "import pa10drake, pa10drake.pa10 as m, pa10drake._kernels as k;"
         "p = m.MakePa10Plant();"
-        "print(pa10drake.__file__); print(m.ModelFile()); print(p.num_positions())")
+        "print(pa10drake.__file__); print(m.ModelFile()); print(p.num_positions());"
+        "print(k.__file__); print(k.all_finite(m.POSITION_LIMITS))")
     env = dict(os.environ, PYTHONPATH=str(site))
     out = subprocess.run([sys.executable, "-c", script], cwd=tmp_path,
                          env=env, check=True, capture_output=True,
@@ -107,6 +111,7 @@ def test_model_loads_from_an_installed_wheel(tmp_path):
     assert out[0].startswith(str(site))
     assert out[1] == str(site / "pa10drake" / "models" / "pa10.urdf")
     assert out[2] == "7"
+    assert out[3].startswith(str(site)) and out[4] == "True"
 
 
 def test_model_file_is_in_the_checkout():
