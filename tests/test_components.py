@@ -91,7 +91,7 @@ COMPONENTS = [
     ("coord_trans", CoordinateTransform, {"in": 12}, {"out": 12}),
     ("mixer", Mixer, {"cartesian": 48, "joint": 56}, {"out": 104}),
     ("jinv", JacobianInverse, {"y_jacob": 13 * 8},
-     {"vel": 7, "diagnostics": 12}),
+     {"vel": 7, "diagnostics": 13}),
     ("j_jacob", JointJacobian, {"vel": 7}, {"y_jacob": 56}),
     ("move", MoveCommand, {"state": 1}, {"frame": 12}),
     ("vel_7dof", ArmSimulator, {"vel": 7}, {"th": 7, "th2": 7}),

@@ -12,6 +12,10 @@ from pa10drake.frames import pack_sequence
 from pa10drake.pa10 import POSITION_LIMITS, VELOCITY_LIMITS
 from pa10drake.scenario import LoadScenario, Pose
 from pa10drake.systems import ForwardKinematics, JacobianInverse
+from pa10drake.systems.jacobian_inverse import DIAGNOSTICS_NAMES, \
+    DiagnosticsNames, default_row_scale
+
+D = {name: i for i, name in enumerate(DIAGNOSTICS_NAMES)}
 
 from test_kernels import svd_damped_solve
 from test_robustness import bare_scenario, run, speeds
@@ -77,7 +81,11 @@ def test_near_a_limit_the_joint_is_held_and_the_others_take_over():
         # (when no speed limit scaled the whole vector afterwards).
         held = np.isclose(qdot, high, rtol=0, atol=1e-12) | np.isclose(
             qdot, low, rtol=0, atol=1e-12)
-        if held.any() and np.max(np.abs(qdot) / VELOCITY_LIMITS) < 1 - 1e-9:
+        reported = jinv.diagnostics(pack_sequence(b, J), q)[D["limit_held"]]
+        unscaled = np.max(np.abs(qdot) / VELOCITY_LIMITS) < 1 - 1e-9
+        if unscaled:  # (a speed-limit scaling moves held joints off a bound)
+            assert reported == np.count_nonzero(held)
+        if held.any() and unscaled:
             held_cases += 1
             scale = np.r_[1.0, 1.0, 1.0, 200.0, 200.0, 200.0]
             A = (J * scale[:, None])[:, ~held]
@@ -106,7 +114,7 @@ def test_nonfinite_angles_give_zero():
     q[3] = np.nan
     sequence = pack_sequence(np.ones(6), jacobian(np.full(7, 0.3)))
     assert np.all(jinv.solve(sequence, q) == 0.0)
-    assert jinv.diagnostics(sequence, q)[-1] == 1.0  # fault
+    assert jinv.diagnostics(sequence, q)[D["fault"]] == 1.0
 
 
 def test_scenario_refuses_bad_joint_limit_settings():
@@ -144,3 +152,20 @@ def test_a_pose_past_a_joint_limit_is_reached_through_the_redundancy(kind):
     assert np.all(speeds(t, th) <= VELOCITY_LIMITS[:, None] * (1 + 1e-9))
     print(f"{kind} with joint limits: arrived at {t[arrived[0]]:.2f} s, "
           f"S1 at most {np.rad2deg(th[0].max()):.3f} deg")
+
+
+def test_diagnostics_of_another_joint_count():
+    # n_size 9: nine singular values, then the six named entries.
+    jinv = JacobianInverse(n_size=9, rows=9, velocity_limits=np.ones(9),
+                           position_limits=np.full(9, 2.0))
+    names = DiagnosticsNames(9)
+    assert jinv.GetOutputPort("diagnostics").size() == len(names) == 15
+    rng = np.random.default_rng(4)
+    table = np.c_[rng.normal(size=9), rng.normal(size=(9, 9)) * 300]
+    out = dict(zip(names, jinv.diagnostics(table.ravel(), np.zeros(9))))
+    sigma = np.linalg.svd(table[:, 1:] * default_row_scale(9)[:, None],
+                          compute_uv=False)
+    np.testing.assert_allclose([out[f"sigma_{i + 1}"] for i in range(9)],
+                               sigma, rtol=1e-8)
+    assert out["condition"] == pytest.approx(sigma[0] / sigma[-1], rel=1e-6)
+    assert out["fault"] == 0.0 and out["limit_held"] == 0.0

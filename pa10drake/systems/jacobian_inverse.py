@@ -19,17 +19,25 @@ DEFAULT_MAX_DAMPING = 20.0
 DEFAULT_LIMIT_TIME_CONSTANT = 0.2
 
 
-# The diagnostics output: singular values σ_1 ≥ … ≥ σ_7 (zero-padded; of
-# the weighted, row-scaled matrix the solver inverts, the primary rows in
-# strict mode), then the condition number σ_max/σ_min, the manipulability
-# Π σ_i, the damping λ applied at the smallest singular value, the velocity
-# scale applied by the speed limits (1 when none), and 1 on a fault
-# (NaN/inf input; the output is then zero).
-DIAGNOSTICS_SIZE = NUM_JOINTS + 5
-_CONDITION, _MANIPULABILITY, _DAMPING, _SCALE, _FAULT = range(
-    NUM_JOINTS, NUM_JOINTS + 5)
-DIAGNOSTICS_NAMES = [f"sigma_{i + 1}" for i in range(NUM_JOINTS)] + [
-    "condition", "manipulability", "damping", "velocity_scale", "fault"]
+# The diagnostics output, for n joints: singular values σ_1 ≥ … ≥ σ_n
+# (zero-padded; of the weighted, row-scaled matrix the solver inverts, the
+# primary rows in strict mode), then the condition number σ_max/σ_min, the
+# manipulability Π σ_i, the damping λ applied at the smallest singular
+# value, the velocity scale applied by the speed limits (1 when none), 1 on
+# a fault (NaN/inf input; the output is then zero), and the number of
+# joints held at a limit bound (with position limits).
+_CONDITION, _MANIPULABILITY, _DAMPING, _SCALE, _FAULT, _HELD = range(6)
+
+
+def DiagnosticsNames(n_size=NUM_JOINTS):
+    """The names of the ``diagnostics`` entries of a jinv of n_size joints."""
+    return [f"sigma_{i + 1}" for i in range(n_size)] + [
+        "condition", "manipulability", "damping", "velocity_scale", "fault",
+        "limit_held"]
+
+
+DIAGNOSTICS_NAMES = DiagnosticsNames()  # the PA10's
+DIAGNOSTICS_SIZE = len(DIAGNOSTICS_NAMES)
 PRIORITIES = ("weighted", "strict")
 
 
@@ -92,10 +100,11 @@ class JacobianInverse(LeafSystem):
     further out. Without ``position_limits`` (the specification's jinv) the
     limits are the arm's business.
 
-    ``diagnostics`` (12; see DIAGNOSTICS_NAMES): the singular values, the
-    condition number, the manipulability, the damping at the smallest
-    singular value, the velocity scale applied by the limits, and a fault
-    flag. It is computed only when evaluated.
+    ``diagnostics`` (n_size + 6, 13 for the PA10; see DiagnosticsNames):
+    the singular values, the condition number, the manipulability, the
+    damping at the smallest singular value, the velocity scale applied by
+    the speed limits, a fault flag, and how many joints were held at a
+    limit bound. It is computed only when evaluated.
 
     The arithmetic is compiled (``pa10drake._kernels.jinv_solve``): the
     singular values come from the Jacobi eigen decomposition of the Gram
@@ -181,7 +190,7 @@ class JacobianInverse(LeafSystem):
             prerequisites_of_calc=input_ticket)
         # Computed only when evaluated (a logger, a plot): no cost otherwise.
         self._diagnostics = self.DeclareVectorOutputPort(
-            "diagnostics", DIAGNOSTICS_SIZE, self._calc_diagnostics,
+            "diagnostics", self._n + 6, self._calc_diagnostics,
             prerequisites_of_calc=input_ticket)
 
     def velocity_limits(self) -> np.ndarray:
@@ -204,7 +213,7 @@ class JacobianInverse(LeafSystem):
 
     def diagnostics(self, sequence, th=None) -> np.ndarray:
         """The ``diagnostics`` vector for one flat sequence."""
-        out = np.empty(DIAGNOSTICS_SIZE)
+        out = np.empty(self._n + 6)
         self._diagnose(_flat(sequence), _flat(th), out)
         return out
 
@@ -226,19 +235,20 @@ class JacobianInverse(LeafSystem):
     def _diagnose(self, sequence, th, out):
         n = self._n
         spectrum = np.empty(2 * n)
-        scale, count, _ = self._solve(sequence, th, np.empty(n), spectrum)
+        scale, count, held = self._solve(sequence, th, np.empty(n), spectrum)
         out[:] = 0.0
         if count < 0:
-            out[_FAULT] = 1.0
+            out[n + _FAULT] = 1.0
             return
         sigma = np.sqrt(spectrum[:count])
         out[:count] = sigma
         if count:
-            out[_CONDITION] = (sigma[0] / sigma[-1] if sigma[-1] > 0
-                               else np.inf)
-            out[_MANIPULABILITY] = np.prod(sigma)
-            out[_DAMPING] = np.sqrt(spectrum[n + count - 1])
-        out[_SCALE] = scale
+            out[n + _CONDITION] = (sigma[0] / sigma[-1] if sigma[-1] > 0
+                                   else np.inf)
+            out[n + _MANIPULABILITY] = np.prod(sigma)
+            out[n + _DAMPING] = np.sqrt(spectrum[n + count - 1])
+        out[n + _SCALE] = scale
+        out[n + _HELD] = held
 
     def _calc_vel(self, context, output):
         self._solve(self._y_jacob.Eval(context), self._angles(context),
