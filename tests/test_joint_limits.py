@@ -48,6 +48,8 @@ def test_ports_and_refusals():
         JacobianInverse(position_limits=-LIMITS)
     with pytest.raises(ValueError, match="limit_time_constant"):
         JacobianInverse(position_limits=LIMITS, limit_time_constant=0.0)
+    with pytest.raises(ValueError, match="pass th"):
+        jinv.solve(np.zeros(13 * 8))
 
 
 def test_far_from_the_limits_nothing_changes():

@@ -14,6 +14,7 @@ from pa10drake import _kernels
 from pa10drake.pa10 import ACCELERATION_LIMITS, POSITION_LIMITS, \
     VELOCITY_LIMITS, stopping_speed
 from pa10drake.systems import JacobianInverse
+from pa10drake.systems.jacobian_inverse import default_row_scale
 
 THRESHOLD, MAX_DAMPING = 20.0, 20.0
 
@@ -142,7 +143,8 @@ def test_jacobian_inverse_uses_the_strict_kernel_path():
     rng = np.random.default_rng(5)
     jinv = JacobianInverse(priority="strict")
     table = random_table(rng, 13, 7)
-    expected, _ = reference_jinv(table, jinv._row_scale, VELOCITY_LIMITS, 6)
+    expected, _ = reference_jinv(table, default_row_scale(13),
+                                 VELOCITY_LIMITS, 6)
     np.testing.assert_allclose(jinv.solve(table.ravel()), expected,
                                rtol=1e-8)
 

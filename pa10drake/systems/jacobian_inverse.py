@@ -206,16 +206,23 @@ class JacobianInverse(LeafSystem):
 
     def solve(self, sequence, th=None) -> np.ndarray:
         """Joint velocities for one flat sequence (the output's arithmetic);
-        with position limits, ``th`` are the joint angles."""
+        with position limits, ``th`` (the joint angles) is required."""
         qdot = np.empty(self._n)
-        self._solve(_flat(sequence), _flat(th), qdot, None)
+        self._solve(_flat(sequence), self._checked_angles(th), qdot, None)
         return qdot
 
     def diagnostics(self, sequence, th=None) -> np.ndarray:
         """The ``diagnostics`` vector for one flat sequence."""
         out = np.empty(self._n + 6)
-        self._diagnose(_flat(sequence), _flat(th), out)
+        self._diagnose(_flat(sequence), self._checked_angles(th), out)
         return out
+
+    def _checked_angles(self, th):
+        # A jinv with limits must not quietly solve without them.
+        if th is None and self._position_limits is not None:
+            raise ValueError("jinv: this jinv keeps to joint limits; pass th "
+                             "(the joint angles)")
+        return _flat(th)
 
     def _solve(self, sequence, th, qdot, spectrum):
         """Writes q̇ into ``qdot`` (and, with ``spectrum``, the squared
