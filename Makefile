@@ -1,6 +1,14 @@
 # pa10drake: `make demo` runs the default tour, `make test` the test suite.
-PYTHON ?= python3.11
-VENV := .venv
+# The newest Python from 3.11 to 3.13 on the PATH (`make PYTHON=...` to choose);
+# pip then takes the newest Drake that Python has wheels for (3.11: Drake
+# 1.51.1; 3.12 and 3.13: the newest release).
+SUPPORTED_PYTHONS := python3.13 python3.12 python3 python3.11
+PYTHON ?= $(firstword $(foreach p,$(SUPPORTED_PYTHONS),$(shell $(p) -c \
+  'import sys; sys.exit(not (3, 11) <= sys.version_info[:2] <= (3, 13))' \
+  >/dev/null 2>&1 && echo $(p))))
+VENV ?= .venv
+# Extra requirements for the venv, e.g. PIP_EXTRA='drake==1.51.1'.
+PIP_EXTRA ?=
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 OUT := out
@@ -12,9 +20,13 @@ export DRAKE_DEPRECATION_RUNTIME_SEVERITY = error
 venv: $(STAMP)
 
 $(STAMP): pyproject.toml setup.py pa10drake/_kernels.c
+	@test -x $(PY) || test -n "$(PYTHON)" || { echo "make: no Python 3.11, \
+	3.12 or 3.13 found on the PATH; install one or pass PYTHON=/path/to/python3.x" >&2; exit 1; }
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[test]'
+	$(PY) -m pip install --quiet -e '.[test]' $(PIP_EXTRA)
+	@$(PY) -c 'import sys, importlib.metadata as m; print("make: Python", \
+	  sys.version.split()[0], "with Drake", m.version("drake"))'
 	touch $(STAMP)
 
 demo: $(STAMP)

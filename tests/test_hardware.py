@@ -8,9 +8,8 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from emulated_driver import EmulatedDriverSystem
-from pa10drake.driver.driver import COMMAND_CHANNEL
-from pa10drake.lcmtypes import lcmt_pa10_command, lcmt_pa10_status
+from emulated_driver import AddEmulatedDriver
+from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import VELOCITY_LIMITS
 from pa10drake.scenario import LoadScenario
 from pa10drake.station import MakeRmrcDiagram
@@ -26,7 +25,7 @@ def hardware_with_driver(vel=None):
     builder = DiagramBuilder()
     hardware = builder.AddSystem(Pa10Hardware(lcm=lcm, wait_timeout=1.0))
     # After pa10vel subscribed: memq:// delivers only to subscribers.
-    driver = builder.AddSystem(EmulatedDriverSystem(lcm, Q0))
+    driver = AddEmulatedDriver(builder, lcm, Q0)
     source = builder.AddSystem(ConstantVectorSource(
         np.zeros(7) if vel is None else vel))
     builder.Connect(source.get_output_port(), hardware.GetInputPort("vel"))
@@ -89,10 +88,9 @@ def test_stale_status_sends_zero():
     driver._publish = lambda status: None
     simulator.AdvanceTo(0.4)
     assert hardware.GetOutputPort("ready").Eval(context)[0] == 0.0
-    sent = []
-    hardware.lcm().Subscribe(COMMAND_CHANNEL, lambda data: sent.append(
-        lcmt_pa10_command.decode(data)))
+    received = len(driver.commands)
     simulator.AdvanceTo(0.45)
+    sent = driver.commands[received:]
     assert sent and all(not np.any(c.joint_velocity) for c in sent)
 
 
@@ -104,8 +102,7 @@ def test_hardware_diagram_reaches_a_waypoint_with_the_emulated_driver():
     # The emulated driver runs in its own diagram, stepped alongside.
     builder = DiagramBuilder()
     builder.AddSystem(diagram)
-    driver = builder.AddSystem(EmulatedDriverSystem(
-        lcm, scenario.initial_positions()))
+    driver = AddEmulatedDriver(builder, lcm, scenario.initial_positions())
     root = builder.Build()
     simulator = Simulator(root)
     simulator.AdvanceTo(8.0)
@@ -119,8 +116,6 @@ def test_hardware_diagram_reaches_a_waypoint_with_the_emulated_driver():
     commanded = np.array([s.joint_velocity_commanded for s in driver.statuses])
     assert np.all(np.abs(commanded) <= VELOCITY_LIMITS + 1e-12)
     assert driver.statuses[-1].num_commands_rejected == 0
-
-
 
 
 def test_hardware_and_simulation_diagrams_differ_only_in_the_arm():

@@ -60,17 +60,20 @@ class ElbowSwivel(LeafSystem):
         self._amplitude = float(amplitude)
         self._omega = 2 * np.pi / float(period)
         self._gain = float(gain)
-        self._plant = MakePa10Plant()
+        self._plant = plant = MakePa10Plant()
         self._elbow = self._plant.GetBodyByName(_ELBOW_BODY).body_frame()
         self._wrist = self._plant.GetBodyByName(_WRIST_BODY).body_frame()
         self._th = self.DeclareVectorInputPort("th", NUM_JOINTS)
-        self._scratch = self.DeclareCacheEntry(
+        # Neither the CacheEntry nor a callable referring to self is kept:
+        # either would keep this system alive forever (see
+        # WeakValueProducer); the index is.
+        self._scratch_index = self.DeclareCacheEntry(
             description="plant context for the arm angle",
             value_producer=ValueProducer(
                 allocate=lambda: AbstractValue.Make(
-                    [self._plant.CreateDefaultContext()]),
+                    [plant.CreateDefaultContext()]),
                 calc=lambda context, value: None),
-            prerequisites_of_calc={self.nothing_ticket()})
+            prerequisites_of_calc={self.nothing_ticket()}).cache_index()
         self._vel = self.DeclareVectorOutputPort(
             "vel", NUM_JOINTS, self._calc_vel,
             prerequisites_of_calc={
@@ -100,11 +103,11 @@ class ElbowSwivel(LeafSystem):
                              self._wrist)
 
     def _calc_swivel(self, context, output):
-        plant_context = self._scratch.Eval(context)[0]
+        plant_context = self.get_cache_entry(self._scratch_index).Eval(context)[0]
         output.SetAtIndex(0, self._angle(plant_context, self._th.Eval(context)))
 
     def _calc_vel(self, context, output):
-        plant_context = self._scratch.Eval(context)[0]
+        plant_context = self.get_cache_entry(self._scratch_index).Eval(context)[0]
         q = self._th.Eval(context)
         psi = self._angle(plant_context, q)
         g = np.zeros(NUM_JOINTS)

@@ -5,11 +5,12 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import (
-    BasicVector, LeafSystem, NumericParameterIndex, ValueProducer)
+    BasicVector, LeafSystem, NumericParameterIndex)
 
 from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, MM_PER_M, validate_frame
 from pa10drake.pa10 import FLANGE_FRAME_NAME, NUM_JOINTS, MakePa10Plant
+from pa10drake.systems.cache import WeakValueProducer
 
 
 class _KinematicsValue:
@@ -61,25 +62,29 @@ class ForwardKinematics(LeafSystem):
             BasicVector(validate_frame(tool, "pa10fk tool")))
         self._th = self.DeclareVectorInputPort("th", NUM_JOINTS)
 
+        plant = self._plant
+
         def allocate():
             return AbstractValue.Make(
-                _KinematicsValue(self._plant.CreateDefaultContext()))
+                _KinematicsValue(plant.CreateDefaultContext()))
 
-        self._kinematics = self.DeclareCacheEntry(
+        # The index, not the CacheEntry: pydrake's CacheEntry keeps its
+        # system alive, so one held by the system would never be freed.
+        kinematics = self.DeclareCacheEntry(
             description="tool pose and Jacobian",
-            value_producer=ValueProducer(
-                allocate=allocate, calc=self._calc_kinematics),
+            value_producer=WeakValueProducer(allocate, self._calc_kinematics),
             prerequisites_of_calc={
                 self.input_port_ticket(self._th.get_index()),
                 self.numeric_parameter_ticket(
                     NumericParameterIndex(self._tool_index)),
             })
+        self._kinematics_index = kinematics.cache_index()
         self._frame = self.DeclareVectorOutputPort(
             "frame", 12, self._calc_frame,
-            prerequisites_of_calc={self._kinematics.ticket()})
+            prerequisites_of_calc={kinematics.ticket()})
         self._jacob = self.DeclareVectorOutputPort(
             "jacob", 6 * NUM_JOINTS, self._calc_jacob,
-            prerequisites_of_calc={self._kinematics.ticket()})
+            prerequisites_of_calc={kinematics.ticket()})
 
     def plant(self):
         """The MultibodyPlant the kinematics are computed on."""
@@ -115,8 +120,11 @@ class ForwardKinematics(LeafSystem):
             self._flange.CalcPoseInWorld(plant_context).GetAsMatrix34(),
             J_BT, tool, value.frame, value.jacob)
 
+    def _eval_kinematics(self, context) -> _KinematicsValue:
+        return self.get_cache_entry(self._kinematics_index).Eval(context)
+
     def _calc_frame(self, context, output):
-        output.SetFromVector(self._kinematics.Eval(context).frame)
+        output.SetFromVector(self._eval_kinematics(context).frame)
 
     def _calc_jacob(self, context, output):
-        output.SetFromVector(self._kinematics.Eval(context).jacob)
+        output.SetFromVector(self._eval_kinematics(context).jacob)

@@ -1,0 +1,25 @@
+"""Cache entries whose callbacks do not keep their system alive."""
+
+import weakref
+
+from pydrake.systems.framework import ValueProducer
+
+
+def WeakValueProducer(allocate, calc_method) -> ValueProducer:
+    """A ValueProducer for ``DeclareCacheEntry`` that holds the system's
+    ``calc_method`` (a bound method) by weak reference.
+
+    The C++ cache entry owns its ValueProducer's Python callables; a bound
+    method among them refers back to the system, a cycle that Python's
+    collector cannot see through, so the system (and, in pa10fk, its plant)
+    would never be freed. The newest Drake (1.58, not 1.51) frees a Python
+    system once nothing refers to it; this keeps that possible. ``allocate``
+    must not refer to the system either, and the system must not keep the
+    CacheEntry that DeclareCacheEntry returns (it keeps the system alive):
+    keep its ``cache_index()``. The system outlives every Context that
+    evaluates the entry, so the weak reference is alive whenever called.
+    """
+    method = weakref.WeakMethod(calc_method)
+    return ValueProducer(
+        allocate=allocate,
+        calc=lambda context, value: method()(context, value))
