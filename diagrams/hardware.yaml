@@ -1,5 +1,8 @@
 # The default tour on the real arm: the same control diagram, with pa10vel
-# (LCM to the driver process) where vel_7dof was. Start the driver first:
+# (LCM to the driver process) where vel_7dof was. The specification's
+# figure 2-3 has no display either: `meshcat: false` builds exactly it;
+# `meshcat: true` (below) also shows the measured arm in Meshcat.
+# Start the driver first:
 #   pa10drake driver --emulate        (the emulator backend; the vendor's
 #                                      library is not available here)
 #   pa10drake hw diagrams/hardware.yaml
@@ -9,13 +12,13 @@ time_step: 0.001
 duration: 30.0
 initial_joint_angles_deg: [0.0, 30.0, 0.0, 90.0, 0.0, 60.0, 0.0]
 base_in_world: {xyz_mm: [400.0, 200.0, 100.0], rpy_deg: [0.0, 0.0, 30.0]}
-tool: {xyz_mm: [0.0, 0.0, 150.0], rpy_deg: [0.0, 180.0, 45.0]}
+tool: {xyz_mm: [0.0, 0.0, 150.0], rpy_deg: [0.0, 180.0, -45.0]}
 frm_ctrl: {k_pv: 1.0, v_m: 200.0, k_pr: 200.0, tolerance: 1.0}
 waypoints:
-  - {xyz_mm: [950.0, 720.0, 500.0], rpy_deg: [0.0, 0.0, 15.0]}
-  - {xyz_mm: [1100.0, 400.0, 300.0], rpy_deg: [0.0, 15.0, -15.0]}
-  - {xyz_mm: [800.0, 300.0, 450.0], rpy_deg: [20.0, 0.0, -45.0]}
-  - {xyz_mm: [950.0, 520.0, 340.0], rpy_deg: [0.0, 0.0, -15.0]}
+  - {xyz_mm: [950.0, 720.0, 500.0], rpy_deg: [0.0, 0.0, 105.0]}
+  - {xyz_mm: [1100.0, 400.0, 300.0], rpy_deg: [15.0, 0.0, 75.0]}
+  - {xyz_mm: [800.0, 300.0, 450.0], rpy_deg: [0.0, -20.0, 45.0]}
+  - {xyz_mm: [950.0, 520.0, 340.0], rpy_deg: [0.0, 0.0, 75.0]}
 dwell_time: 0.5
 arm:
   kind: hardware

@@ -26,7 +26,7 @@ def main():
 
     scenario = LoadScenario()
     scenario.waypoints = [Pose(xyz_mm=[950.0, 120.0, 540.0],
-                               rpy_deg=[0.0, 0.0, -15.0])]
+                               rpy_deg=[0.0, 0.0, 75.0])]
     diagram = MakeRmrcDiagram(scenario, log=True)
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()

@@ -29,7 +29,7 @@ def main():
     h = args.side / 2
     corners = [(y - h, z - h), (y + h, z - h), (y + h, z + h), (y - h, z + h),
                (y - h, z - h)]
-    scenario.waypoints = [Pose(xyz_mm=[x, cy, cz], rpy_deg=[0.0, 0.0, -15.0])
+    scenario.waypoints = [Pose(xyz_mm=[x, cy, cz], rpy_deg=[0.0, 0.0, 75.0])
                           for cy, cz in corners]
     scenario.dwell_time = 0.0
     scenario.duration = 40.0

@@ -499,7 +499,8 @@ static PyObject *integrate_joints(PyObject *self, PyObject *const *args,
     if (v_next == NULL) {
         goto done;
     }
-    /* A command holding NaN or inf is zero: the arm holds still. */
+    /* A command holding NaN or inf is zero: the arm stops (braking at the
+     * acceleration limits when there are any). */
     int finite = all_finite_values(v_in, n);
     for (Py_ssize_t i = 0; i < n; ++i) {
         double q = q_now[i];
@@ -873,12 +874,90 @@ static int active_rows(const double *src, const double *scale, int first,
     return kept;
 }
 
+/* The bound on joint c's speed on the side of sign (+1 or −1): its speed
+ * limit, and the joint-limit bound when there is one. */
+static double joint_bound(const double *inverse_limits, const double *bound,
+                          int c, double sign)
+{
+    double limit = inverse_limits[c] > 0.0 ? 1.0 / inverse_limits[c]
+                                           : INFINITY;
+    if (bound == NULL) {
+        return sign * limit;
+    }
+    return sign > 0.0 ? fmin(limit, bound[c]) : fmax(-limit, bound[c]);
+}
+
+/* Brings qdot within the speed limits (|qdot_c| * inverse_limits_c <= 1)
+ * and, with joint limits, the bounds [bound_low_c, bound_high_c] that qdot
+ * already keeps. Within the limits qdot is left as it is, to the bit.
+ * Otherwise the primary part p = qdot_primary keeps its motion: it is scaled
+ * down whole only when alone too fast (by k), and the secondary part
+ * s = qdot − p yields first, taking the largest share alpha in [0, 1] that
+ * every joint allows for k p + alpha s. When no share is allowed (a joint
+ * limit that only the secondary part kept), the whole of qdot is scaled
+ * down, direction kept, which keeps the bounds as they contain zero.
+ * Returns the scale applied to the primary part. */
+static double within_speed_limits(double *qdot, const double *qdot_primary,
+                                  const double *inverse_limits,
+                                  const double *bound_low,
+                                  const double *bound_high, int n)
+{
+    double ratio = 0.0, primary_ratio = 0.0;
+    for (int c = 0; c < n; ++c) {
+        ratio = fmax(ratio, fabs(qdot[c]) * inverse_limits[c]);
+        primary_ratio = fmax(primary_ratio,
+                             fabs(qdot_primary[c]) * inverse_limits[c]);
+    }
+    if (ratio <= 1.0) {
+        return 1.0;
+    }
+    double k = primary_ratio > 1.0 ? 1.0 / primary_ratio : 1.0;
+    double alpha_low = 0.0, alpha_high = 1.0;
+    for (int c = 0; c < n; ++c) {
+        double low = joint_bound(inverse_limits, bound_low, c, -1.0);
+        double high = joint_bound(inverse_limits, bound_high, c, 1.0);
+        double p = k * qdot_primary[c];
+        if (p < low - 1e-12 * (1.0 + fabs(p)) ||
+            p > high + 1e-12 * (1.0 + fabs(p))) {
+            alpha_high = -1.0;  /* only the secondary part kept this bound */
+        }
+        /* Within the bound up to the rounding of k p. */
+        p = fmin(fmax(p, low), high);
+        double secondary = qdot[c] - qdot_primary[c];
+        if (secondary > 0.0) {
+            alpha_low = fmax(alpha_low, (low - p) / secondary);
+            alpha_high = fmin(alpha_high, (high - p) / secondary);
+        } else if (secondary < 0.0) {
+            alpha_low = fmax(alpha_low, (high - p) / secondary);
+            alpha_high = fmin(alpha_high, (low - p) / secondary);
+        }
+    }
+    if (alpha_low > alpha_high) {
+        double velocity_scale = 1.0 / ratio;
+        for (int c = 0; c < n; ++c) {
+            qdot[c] *= velocity_scale;
+        }
+        return velocity_scale;
+    }
+    for (int c = 0; c < n; ++c) {
+        double low = joint_bound(inverse_limits, bound_low, c, -1.0);
+        double high = joint_bound(inverse_limits, bound_high, c, 1.0);
+        double p = fmin(fmax(k * qdot_primary[c], low), high);
+        /* Rounding of the sum must not step past a bound it touches. */
+        qdot[c] = fmin(fmax(p + alpha_high * (qdot[c] - qdot_primary[c]),
+                            low), high);
+    }
+    return k;
+}
+
 /* One solve of the stacked task: the primary rows, then (strict priority)
- * the rest in the primary task's null space. work holds 2 tables and the
+ * the rest in the primary task's null space. qdot_primary receives the
+ * primary task's part of qdot (all of it with one weighted task). work holds
+ * 2 tables, the primary row-space basis (n × n), two vectors, then the
  * scratch of damped_solve; returns the number of singular values. */
 static int solve_task(Damping *d, const double *table, const double *scale,
                       int rows, int n, int primary_rows, double *qdot,
-                      double *spectrum, double *work)
+                      double *qdot_primary, double *spectrum, double *work)
 {
     size_t table_size = (size_t)rows * (n + 1);
     int big = rows > n ? rows : n;
@@ -891,6 +970,7 @@ static int solve_task(Damping *d, const double *table, const double *scale,
     Rows rest = {secondary, active_rows(table, scale, primary_rows,
                                         rows - primary_rows, n, secondary), n};
     memset(qdot, 0, sizeof(double) * n);
+    memset(qdot_primary, 0, sizeof(double) * n);
     if (spectrum != NULL) {
         memset(spectrum, 0, sizeof(double) * 2 * n);
     }
@@ -900,6 +980,7 @@ static int solve_task(Damping *d, const double *table, const double *scale,
     int rank = 0;
     damped_solve(d, first, qdot, spectrum, spectrum ? spectrum + n : NULL,
                  rest.rows > 0 ? basis : NULL, &rank);
+    memcpy(qdot_primary, qdot, sizeof(double) * n);
     if (rest.rows > 0) {
         /* The secondary rows, after what the primary motion already does,
          * projected onto N = I − V Vᵀ and solved there. */
@@ -953,7 +1034,8 @@ static int solve_task(Damping *d, const double *table, const double *scale,
  * table: rows × (n+1) of [b_i, A_i]; rows before primary_rows are the
  * primary task, the others are solved in its null space (primary_rows =
  * rows: one weighted task). spectrum_out (2n, or None) receives the
- * squared singular values then dampings of the (last) primary solve,
+ * squared singular values then the squared dampings of the (last) primary
+ * solve,
  * descending, zero-padded; count is how many there are, or -1 on a
  * non-finite table or th (q̇ = 0).
  * With th (n angles, or None): a joint may approach its position limit
@@ -1031,7 +1113,7 @@ static PyObject *jinv_solve(PyObject *self, PyObject *const *args,
     size_t big = (size_t)(rows > n ? rows : n);
     size_t table_size = (size_t)rows * (n + 1);
     work = malloc(sizeof(double) * (3 * table_size + 2 * big * big +
-                                    6 * big + 2 * n * n + 4 * n));
+                                    6 * big + 2 * n * n + 5 * n));
     if (work == NULL) {
         PyErr_NoMemory();
         goto done;
@@ -1040,8 +1122,10 @@ static PyObject *jinv_solve(PyObject *self, PyObject *const *args,
                       2 * n * n;
     double *held = reduced + table_size, *held_speed = held + n;
     double *bound_low = held_speed + n, *bound_high = bound_low + n;
+    double *qdot_primary = bound_high + n;
     int count = solve_task(&d, table, scale, (int)rows, (int)n,
-                           (int)primary_rows, qdot, spectrum, work);
+                           (int)primary_rows, qdot, qdot_primary, spectrum,
+                           work);
     int clamped = 0;
     if (th != NULL) {
         /* The speed a joint may have toward each limit: what closes the
@@ -1089,27 +1173,18 @@ static PyObject *jinv_solve(PyObject *self, PyObject *const *args,
                 }
             }
             count = solve_task(&d, reduced, scale, (int)rows, (int)n,
-                               (int)primary_rows, qdot, spectrum, work);
+                               (int)primary_rows, qdot, qdot_primary,
+                               spectrum, work);
             for (Py_ssize_t c = 0; c < n; ++c) {
                 if (held[c] != 0.0) {
-                    qdot[c] = held_speed[c];
+                    qdot[c] = qdot_primary[c] = held_speed[c];
                 }
             }
         }
     }
-    /* Scaled down, direction kept, until every joint is within its limit. */
-    double ratio = 0.0;
-    for (Py_ssize_t c = 0; c < n; ++c) {
-        double r = fabs(qdot[c]) * inverse_limits[c];
-        ratio = r > ratio ? r : ratio;
-    }
-    double velocity_scale = 1.0;
-    if (ratio > 1.0) {
-        velocity_scale = 1.0 / ratio;
-        for (Py_ssize_t c = 0; c < n; ++c) {
-            qdot[c] *= velocity_scale;
-        }
-    }
+    double velocity_scale = within_speed_limits(
+        qdot, qdot_primary, inverse_limits, th ? bound_low : NULL,
+        th ? bound_high : NULL, (int)n);
     result = Py_BuildValue("(dii)", velocity_scale, count, clamped);
 done:
     free(work);

@@ -96,13 +96,13 @@ class Arm:
 
 def _default_waypoints():
     # A tour around the default start pose (tool at about 955 520 337 mm in
-    # the world, rpy 0 0 -15): up and across, out and tilted, in and
+    # the world, rpy 0 0 75): up and across, out and tilted, in and
     # rolled, and back.
     return [
-        Pose(xyz_mm=[950.0, 720.0, 500.0], rpy_deg=[0.0, 0.0, 15.0]),
-        Pose(xyz_mm=[1100.0, 400.0, 300.0], rpy_deg=[0.0, 15.0, -15.0]),
-        Pose(xyz_mm=[800.0, 300.0, 450.0], rpy_deg=[20.0, 0.0, -45.0]),
-        Pose(xyz_mm=[950.0, 520.0, 340.0], rpy_deg=[0.0, 0.0, -15.0]),
+        Pose(xyz_mm=[950.0, 720.0, 500.0], rpy_deg=[0.0, 0.0, 105.0]),
+        Pose(xyz_mm=[1100.0, 400.0, 300.0], rpy_deg=[15.0, 0.0, 75.0]),
+        Pose(xyz_mm=[800.0, 300.0, 450.0], rpy_deg=[0.0, -20.0, 45.0]),
+        Pose(xyz_mm=[950.0, 520.0, 340.0], rpy_deg=[0.0, 0.0, 75.0]),
     ]
 
 
@@ -115,9 +115,11 @@ class Scenario:
         default_factory=lambda: [0.0, 30.0, 0.0, 90.0, 0.0, 60.0, 0.0])
     base_in_world: Pose = field(default_factory=lambda: Pose(
         xyz_mm=[400.0, 200.0, 100.0], rpy_deg=[0.0, 0.0, 30.0]))
-    # The specification's tool: 150 mm along flange z, Ry(pi) Rz(pi/4).
+    # The specification's tool: 150 mm along flange z, Ry(pi) Rz(pi/4),
+    # which is Rz(-pi/4) Ry(pi): RollPitchYaw composes Rz(yaw) Ry(pitch)
+    # Rx(roll), so rpy 0 180 -45.
     tool: Pose = field(default_factory=lambda: Pose(
-        xyz_mm=[0.0, 0.0, 150.0], rpy_deg=[0.0, 180.0, 45.0]))
+        xyz_mm=[0.0, 0.0, 150.0], rpy_deg=[0.0, 180.0, -45.0]))
     frm_ctrl: FrameControllerParams = field(
         default_factory=FrameControllerParams)
     mixer: MixerWeights = field(default_factory=MixerWeights)

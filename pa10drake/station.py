@@ -1,4 +1,5 @@
-"""Builders of the specification's diagrams (figure 2-1: simulation)."""
+"""Builders of the specification's diagrams (figure 2-1, simulation;
+figure 2-3, the real arm over LCM)."""
 
 import dataclasses
 
@@ -39,7 +40,7 @@ class RmrcSystems:
     jinv: JacobianInverse
     j_jacob: JointJacobian
     arm: object
-    joint_input: object  # the constant joint_velocity source, or slider
+    joint_input: object  # feeds j_jacob: constant source, slider, posture, elbow
 
 
 def MakeArm(scenario: Scenario, *, lcm=None):
@@ -70,11 +71,13 @@ def StartHandFrame(scenario: Scenario) -> np.ndarray:
                           fk.GetOutputPort("frame").Eval(context))
 
 
-def _make_jinv(params) -> JacobianInverse:
+def _make_jinv(params, k_pr) -> JacobianInverse:
+    # One number for a radian's length: frm_ctrl's k_pr also scales jinv's
+    # rows in radians (set_param changes only frm_ctrl's, at run time).
     if not params.joint_limits:
-        return JacobianInverse(priority=params.priority)
+        return JacobianInverse(priority=params.priority, length_scale=k_pr)
     return JacobianInverse(
-        priority=params.priority,
+        priority=params.priority, length_scale=k_pr,
         position_limits=POSITION_LIMITS - np.deg2rad(params.limit_margin_deg),
         limit_time_constant=params.limit_time_constant)
 
@@ -134,7 +137,7 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
         tr_jacob=add(JacobianTransform(trans=X_WB)),
         mixer=add(Mixer(cartesian_weight=scenario.mixer.cartesian,
                         joint_weight=scenario.mixer.joint)),
-        jinv=add(_make_jinv(scenario.jinv)),
+        jinv=add(_make_jinv(scenario.jinv, scenario.frm_ctrl.k_pr)),
         j_jacob=add(JointJacobian()),
         arm=add(arm if arm is not None else MakeArm(scenario)),
         joint_input=add(joint_source),
@@ -179,8 +182,9 @@ def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
 
     ``scenario`` defaults to the embedded default tour. With ``meshcat``,
     pa10disp draws the arm (``th``) and the target there. With ``log``, vector
-    loggers named ``log_th``, ``log_vel``, ``log_frame``, ``log_target`` and
-    ``log_state`` record every step (see LOGGED_SIGNALS). With a hardware
+    loggers named ``log_th``, ``log_vel``, ``log_frame``, ``log_target``,
+    ``log_state`` and ``log_diagnostics`` (jinv's) record every step (see
+    LOGGED_SIGNALS). With a hardware
     scenario the arm is pa10vel (``lcm`` is an optional DrakeLcm to use);
     every other subsystem and connection is the same.
     """

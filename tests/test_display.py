@@ -18,8 +18,8 @@ from pa10drake.pa10 import JOINT_NAMES, VELOCITY_LIMITS
 from pa10drake.scenario import LoadScenario
 from pa10drake.frames import frame_from_transform
 from pa10drake.station import MakeRmrcDiagram, StartHandFrame
-from pa10drake.systems import Pa10Display, PoseSliders, VelocitySliders
-from pa10drake.systems.velocity_sliders import SPEC_DEFAULT_CHANNEL
+from pa10drake.systems import (
+    SPEC_DEFAULT_CHANNEL, Pa10Display, PoseSliders, VelocitySliders)
 
 needs_chromium = pytest.mark.skipif(
     chromium() is None and not os.environ.get("CI"),

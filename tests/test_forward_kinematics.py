@@ -1,14 +1,19 @@
 """pa10fk: frame against the DH model, Jacobian against finite differences,
 the tool service and Context independence."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from pydrake.lcm import DrakeLcm
 from pydrake.math import RollPitchYaw, RotationMatrix
 
 from dh_model import dh_flange_pose, rotation_angle, rotation_log
 from pa10drake.frames import IDENTITY_FRAME, compose_frames
 from pa10drake.pa10 import POSITION_LIMITS
+from pa10drake.scenario import LoadScenario
+from pa10drake.station import MakeRmrcDiagram
 from pa10drake.systems import ForwardKinematics
 
 # The specification's example tool: 150 mm along flange z, Ry(pi) Rz(pi/4).
@@ -136,3 +141,23 @@ def test_cloned_context_has_its_own_plant_context(fk):
     frame_b, _ = evaluate(fk, b, np.full(7, 0.5))
     np.testing.assert_array_equal(fk.GetOutputPort("frame").Eval(a), frame_a)
     assert not np.allclose(frame_a, frame_b)
+
+
+DIAGRAMS = Path(__file__).parent.parent / "diagrams"
+
+
+@pytest.mark.parametrize("source", [None] + sorted(
+    p.name for p in DIAGRAMS.glob("*.yaml")))
+def test_every_scenario_sets_the_specification_tool_in_pa10fk(source):
+    # What a user gets: the tool pa10fk holds in a diagram built from the
+    # embedded default or a file in diagrams/, against Ry(π)·Rz(π/4) built
+    # here from elementary rotations.
+    scenario = LoadScenario(DIAGRAMS / source) if source else LoadScenario()
+    np.testing.assert_allclose(scenario.tool.frame(), SPEC_TOOL, atol=1e-12)
+    if "sliders" in (scenario.joint_input, scenario.target_input):
+        return  # sliders need a Meshcat; test_display builds those
+    diagram = MakeRmrcDiagram(scenario, lcm=DrakeLcm("memq://"))
+    pa10fk = diagram.GetSubsystemByName("pa10fk")
+    context = pa10fk.GetMyContextFromRoot(diagram.CreateDefaultContext())
+    np.testing.assert_allclose(pa10fk.get_tool(context), SPEC_TOOL,
+                               atol=1e-12)

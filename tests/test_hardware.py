@@ -138,3 +138,23 @@ def test_hardware_and_simulation_diagrams_differ_only_in_the_arm():
     rename = {"vel_7dof": "pa10vel"}
     assert {(rename.get(a, a), p, rename.get(b, b), q)
             for a, p, b, q in sim_edges} == hw_edges
+
+
+FIGURE_2_3 = {"move", "frm_ctrl", "coord_trans", "pa10fk", "tr_jacob",
+              "mixer", "jinv", "j_jacob", "pa10vel",
+              "joint_velocity"}  # the constant joint task, in slider's place
+
+
+def test_hardware_diagram_without_meshcat_is_figure_2_3():
+    # The specification's real-arm figure has neither vel_7dof nor pa10disp.
+    # `meshcat: false` builds exactly it; with Meshcat pa10drake adds the
+    # display of the measured angles (beyond the figure).
+    scenario = LoadScenario("diagrams/hardware.yaml")
+    scenario.meshcat = False
+    diagram = MakeRmrcDiagram(scenario, lcm=DrakeLcm("memq://"))
+    assert {s.get_name() for s in diagram.GetSystems()} == FIGURE_2_3
+    from pydrake.geometry import Meshcat
+    shown = MakeRmrcDiagram(LoadScenario("diagrams/hardware.yaml"), Meshcat(),
+                            lcm=DrakeLcm("memq://"))
+    assert {s.get_name() for s in shown.GetSystems()} == FIGURE_2_3 | {
+        "pa10disp"}

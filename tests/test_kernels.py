@@ -31,23 +31,45 @@ def svd_damped_solve(A, b):
     return qdot, s, damping, Vt[keep]
 
 
+def within_limits(primary, secondary, limits):
+    """The documented speed limiting: within the limits, the sum; else the
+    primary part, scaled whole only when alone too fast, plus the largest
+    share of the secondary part (found by bisection) that keeps every joint
+    within its limit."""
+    if np.all(np.abs(primary + secondary) <= limits):
+        return primary + secondary, 1.0
+    scale = 1.0 / max(1.0, np.max(np.abs(primary) / limits))
+    primary = primary * scale
+    low, high = 0.0, 1.0
+    for _ in range(80):
+        middle = 0.5 * (low + high)
+        if np.all(np.abs(primary + middle * secondary) <= limits):
+            low = middle
+        else:
+            high = middle
+    return primary + low * secondary, scale
+
+
 def reference_jinv(table, row_scale, limits, primary_rows):
     """The documented jinv, written with numpy's SVD: weighted (all rows
-    primary) or strict (the rest solved in the primary null space)."""
+    primary) or strict (the rest solved in the primary null space, and
+    yielding first to the speed limits); returns q̇, the singular values and
+    the scale the primary part took."""
     scaled = table * row_scale[:, None]
     primary = scaled[:primary_rows][scaled[:primary_rows].any(axis=1)]
     secondary = scaled[primary_rows:][scaled[primary_rows:].any(axis=1)]
     n = table.shape[1] - 1
     if not len(primary):
-        return np.zeros(n), np.zeros(0)
+        return np.zeros(n), np.zeros(0), 1.0
     qdot, sigma, _, basis = svd_damped_solve(primary[:, 1:], primary[:, 0])
+    in_null_space = np.zeros(n)
     if len(secondary):
         A2 = secondary[:, 1:]
         residual = secondary[:, 0] - A2 @ qdot
         z, _, _, _ = svd_damped_solve(A2 - (A2 @ basis.T) @ basis, residual)
-        qdot = qdot + z - basis.T @ (basis @ z)
-    ratio = np.max(np.abs(qdot) / limits)
-    return (qdot / ratio if ratio > 1 else qdot), sigma
+        in_null_space = z - basis.T @ (basis @ z)
+    limited, scale = within_limits(qdot, in_null_space, limits)
+    return limited, sigma, scale
 
 
 def random_table(rng, rows, n, zero_rows=0, rank=None):
@@ -78,7 +100,8 @@ def test_jinv_solve_matches_numpy_svd(rows, n, zero_rows, rank,
     for _ in range(20):
         table = random_table(rng, rows, n, zero_rows, rank)
         row_scale = rng.choice([1.0, 200.0], size=rows)
-        expected, sigma = reference_jinv(table, row_scale, limits,
+        expected, sigma, expected_scale = reference_jinv(table, row_scale,
+                                                         limits,
                                          primary_rows)
         qdot = np.empty(n)
         spectrum = np.empty(2 * n)
@@ -103,8 +126,7 @@ def test_jinv_solve_matches_numpy_svd(rows, n, zero_rows, rank,
         np.testing.assert_allclose(np.sqrt(spectrum[:count]), sigma[:count],
                                    rtol=1e-8, atol=1e-7 * sigma.max())
         assert np.all(spectrum[count:n] == 0.0)
-        ratio = np.max(np.abs(qdot / scale) / limits)
-        assert scale == pytest.approx(min(1.0, 1.0 / ratio), rel=1e-12)
+        assert scale == pytest.approx(expected_scale, rel=tolerance)
 
 
 def test_jinv_solve_near_singular_is_accurate_and_damped():
@@ -116,7 +138,7 @@ def test_jinv_solve_near_singular_is_accurate_and_damped():
     sigma = np.array([1e4, 3e3, 500.0, 40.0, 5.0, 1e-3])
     A = U @ np.diag(sigma) @ V[:6]
     table = np.c_[rng.normal(size=6), A]
-    expected, _ = reference_jinv(table, np.ones(6), np.full(7, 1e9), 6)
+    expected, _, _ = reference_jinv(table, np.ones(6), np.full(7, 1e9), 6)
     qdot, spectrum = np.empty(7), np.empty(14)
     _kernels.jinv_solve(table.ravel(), np.ones(6), np.full(7, 1e-9),
                         THRESHOLD ** -2, MAX_DAMPING ** 2, 6, qdot, spectrum,
@@ -143,7 +165,7 @@ def test_jacobian_inverse_uses_the_strict_kernel_path():
     rng = np.random.default_rng(5)
     jinv = JacobianInverse(priority="strict")
     table = random_table(rng, 13, 7)
-    expected, _ = reference_jinv(table, default_row_scale(13),
+    expected, _, _ = reference_jinv(table, default_row_scale(13),
                                  VELOCITY_LIMITS, 6)
     np.testing.assert_allclose(jinv.solve(table.ravel()), expected,
                                rtol=1e-8)

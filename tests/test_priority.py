@@ -5,6 +5,7 @@ import pytest
 
 from pydrake.systems.analysis import Simulator
 
+from dh_model import dh_flange_pose, rotation_log
 from pa10drake.frames import compose_frames, pack_sequence
 from pa10drake.pa10 import VELOCITY_LIMITS
 from pa10drake.scenario import LoadScenario
@@ -103,6 +104,54 @@ def test_strict_priority_solves_the_hand_task_exactly():
         JacobianInverse(priority="bogus")
     with pytest.raises(ValueError, match="primary_rows"):
         JacobianInverse(priority="strict", primary_rows=13)
+
+
+def dh_jacobian(q, h=1e-6):
+    """The flange Jacobian (mm/s and rad/s per rad/s, base frame) of the
+    independent DH model, by central differences."""
+    J = np.zeros((6, 7))
+    for j in range(7):
+        step = np.eye(7)[j] * h
+        plus, minus = dh_flange_pose(q + step), dh_flange_pose(q - step)
+        J[:3, j] = (plus[:3, 3] - minus[:3, 3]) / (2 * h)
+        J[3:, j] = rotation_log(plus[:3, :3] @ minus[:3, :3].T) / (2 * h)
+    return J
+
+
+def test_strict_priority_keeps_the_hand_velocity_under_the_speed_limits():
+    # The secondary task yields first: with the speed limits active, the
+    # hand moves as it would without the secondary task, limits included.
+    jinv = JacobianInverse(priority="strict")
+    rng = np.random.default_rng(13)
+    cases = {"secondary scaled": 0, "primary scaled": 0, "free": 0}
+    for _ in range(200):
+        q = rng.uniform(-1.5, 1.5, 7)
+        J = dh_jacobian(q)
+        v = rng.normal(size=6)
+        b = np.r_[v[:3] / np.linalg.norm(v[:3]) * rng.uniform(0, 50),
+                  v[3:] * 0.05]
+        if rng.uniform() < 0.2:
+            b *= 40  # a hand request beyond the speed limits
+        joint = 0.3 * rng.normal(size=7) * VELOCITY_LIMITS
+        alone_seq = np.r_[pack_sequence(b, J), np.zeros(56)]
+        both_seq = np.r_[pack_sequence(b, J),
+                         pack_sequence(0.3 * joint, 0.3 * np.eye(7))]
+        if jinv.diagnostics(alone_seq)[D["damping"]] > 0:
+            continue  # near a singularity the hand task is damped anyway
+        alone, both = jinv.solve(alone_seq), jinv.solve(both_seq)
+        assert np.all(np.abs(both) <= VELOCITY_LIMITS * (1 + 1e-12))
+        np.testing.assert_allclose(
+            J @ both, J @ alone,
+            atol=1e-9 * max(1.0, np.abs(J @ alone).max()))
+        at_a_limit = np.max(np.abs(both) / VELOCITY_LIMITS) > 1 - 1e-9
+        if jinv.diagnostics(both_seq)[D["velocity_scale"]] < 1.0:
+            cases["primary scaled"] += 1
+        elif at_a_limit:
+            cases["secondary scaled"] += 1
+        else:
+            cases["free"] += 1
+    print(f"\n  strict priority under speed limits: {cases}")
+    assert cases["secondary scaled"] >= 10 and cases["primary scaled"] >= 10
 
 
 def hand_and_posture_errors(posture_on):

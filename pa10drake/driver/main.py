@@ -7,7 +7,8 @@
 (also ``python -m pa10drake.driver.main``). Reads ``lcmt_pa10_command`` on
 PA10_COMMAND, publishes ``lcmt_pa10_status`` on PA10_STATUS every tick, and
 on SIGINT/SIGTERM (or after ``--duration``) ramps the arm to zero and exits
-0; it exits 1 if it ended in FAULT, 2 on a usage error.
+0; it exits 1 if it ended in FAULT or could not open LCM or set the
+real-time priority, 2 on a usage error (including a missing ``--emulate``).
 """
 
 import argparse

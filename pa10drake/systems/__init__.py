@@ -18,12 +18,13 @@ from pa10drake.systems.mixer import Mixer
 from pa10drake.systems.move_command import MoveCommand
 from pa10drake.systems.pose_sliders import PoseSliders
 from pa10drake.systems.posture_task import PostureTask
-from pa10drake.systems.velocity_sliders import VelocitySliders
+from pa10drake.systems.velocity_sliders import (
+    SPEC_DEFAULT_CHANNEL, VelocitySliders)
 
 __all__ = [
     "ArmSimulator", "CoordinateTransform", "ElbowSwivel", "PostureTask", "ForwardKinematics",
     "FrameController", "JacobianInverse", "JacobianTransform",
     "JointIntegrator", "JointJacobian", "Mixer", "MoveCommand", "Pa10Display",
     "Pa10CommandSender", "Pa10Hardware", "Pa10Markers", "Pa10StatusReceiver",
-    "PoseSliders", "VelocitySliders",
+    "PoseSliders", "SPEC_DEFAULT_CHANNEL", "VelocitySliders",
 ]

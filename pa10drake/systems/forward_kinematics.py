@@ -23,7 +23,8 @@ class _KinematicsValue:
 
 
 class ForwardKinematics(LeafSystem):
-    """Pose and Jacobian of the tool point of a PA10, in its base frame.
+    """Pose and Jacobian of the tool point of a PA10, in its base frame
+    (the plant's world frame: the base for the default MakePa10Plant()).
 
     .. pydrake_system::
 

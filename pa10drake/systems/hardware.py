@@ -24,6 +24,8 @@ class Pa10Hardware(Diagram):
         - vel
         output_ports:
         - th
+        - ready
+        - scaled
 
     Drake's pattern for real arms: this diagram only talks LCM; the driver
     process (``pa10drake driver``) owns the 1 ms loop and all safety.
@@ -32,8 +34,9 @@ class Pa10Hardware(Diagram):
     ``PA10_STATUS`` that on ``Simulator.Initialize()`` waits up to
     ``wait_timeout`` seconds for the first status (else RuntimeError), the
     status receiver (``th``: latched measured angles; the driver's speed
-    limits; readiness), the command sender (checks ``vel`` against the
-    driver's limits, zero unless ready) and a publisher of ``PA10_COMMAND``
+    limits; readiness: ``ready`` is 1 while commands go out), the command
+    sender (checks ``vel`` against the driver's limits, zero unless ready;
+    ``scaled`` is 1 when ``vel`` was scaled into them) and a publisher of ``PA10_COMMAND``
     every ``command_period`` (default 5 ms).
 
     Pass ``lcm`` (a DrakeLcm) to share one LCM instance, or ``lcm_url``

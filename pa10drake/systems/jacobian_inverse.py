@@ -23,7 +23,8 @@ DEFAULT_LIMIT_TIME_CONSTANT = 0.2
 # (zero-padded; of the weighted, row-scaled matrix the solver inverts, the
 # primary rows in strict mode), then the condition number σ_max/σ_min, the
 # manipulability Π σ_i, the damping λ applied at the smallest singular
-# value, the velocity scale applied by the speed limits (1 when none), 1 on
+# value, the velocity scale the speed limits applied (1 when none; with strict
+# priority, to the primary part, the secondary yielding first), 1 on
 # a fault (NaN/inf input; the output is then zero), and the number of
 # joints held at a limit bound (with position limits).
 _CONDITION, _MANIPULABILITY, _DAMPING, _SCALE, _FAULT, _HELD = range(6)
@@ -65,7 +66,9 @@ class JacobianInverse(LeafSystem):
 
     ``y_jacob`` holds ``rows`` rows of [b_i, A_i] (A_i of n_size entries);
     ``vel`` (n_size, rad/s) minimises |S (A q̇ − b)| with S the row scale
-    (rad rows × length_scale), minimum norm in the redundant directions.
+    (rad rows × length_scale, mm per rad: 200 by default, frm_ctrl's default
+    k_pr; MakeRmrcDiagram passes the scenario's k_pr; ``row_scale`` sets
+    every row's instead), minimum norm in the redundant directions.
 
     Near a singularity the inverse is damped, direction by direction: for
     each singular value σ_i of S A, λ_i² = λ_max² (1 − (σ_i / σ_0)²) when
@@ -84,8 +87,11 @@ class JacobianInverse(LeafSystem):
     ``priority="strict"`` solves the first ``primary_rows`` rows (the
     Cartesian task) as above, then the remaining rows (joint, posture,
     elbow tasks) by damped least squares within the null space of the
-    primary rows, so a secondary task never changes the hand's velocity.
-    The default ``"weighted"`` is the specification's weighted mixing.
+    primary rows, so a secondary task never changes the hand's velocity,
+    speed limits included: the secondary part yields to them first (the
+    largest share of it every joint allows), and the primary part is scaled
+    down, direction kept, only when it alone is too fast. The default
+    ``"weighted"`` is the specification's weighted mixing.
 
     With ``position_limits`` (rad, per joint: the range ±limit) jinv knows
     the joint limits, and has an input ``th`` (n_size, rad) for the angles:
@@ -103,7 +109,8 @@ class JacobianInverse(LeafSystem):
     ``diagnostics`` (n_size + 6, 13 for the PA10; see DiagnosticsNames):
     the singular values, the condition number, the manipulability, the
     damping at the smallest singular value, the velocity scale applied by
-    the speed limits, a fault flag, and how many joints were held at a
+    the speed limits (to the primary part under strict priority), a fault
+    flag, and how many joints were held at a
     limit bound. It is computed only when evaluated.
 
     The arithmetic is compiled (``pa10drake._kernels.jinv_solve``): the
@@ -115,6 +122,7 @@ class JacobianInverse(LeafSystem):
 
     def __init__(self, n_size=NUM_JOINTS, rows=13, m_max=100, *,
                  velocity_limits=None, row_scale=None,
+                 length_scale=DEFAULT_LENGTH_SCALE,
                  singular_threshold=DEFAULT_SINGULAR_THRESHOLD,
                  max_damping=DEFAULT_MAX_DAMPING, priority="weighted",
                  primary_rows=6, position_limits=None,
@@ -145,7 +153,11 @@ class JacobianInverse(LeafSystem):
                 ~np.isfinite(velocity_limits)) or np.any(velocity_limits <= 0):
             raise ValueError(f"jinv: velocity_limits must be {self._n} "
                              f"finite values > 0, got {velocity_limits}")
-        row_scale = (default_row_scale(self._rows) if row_scale is None
+        if not (np.isfinite(length_scale) and length_scale > 0):
+            raise ValueError(f"jinv: length_scale must be finite and > 0, "
+                             f"got {length_scale}")
+        row_scale = (default_row_scale(self._rows, length_scale)
+                     if row_scale is None
                      else np.asarray(row_scale, dtype=float))
         if row_scale.shape != (self._rows,) or np.any(
                 ~np.isfinite(row_scale)) or np.any(row_scale <= 0):

@@ -29,7 +29,8 @@ class JointIntegrator(LeafSystem):
     (stopping within the distance left); the new angle is clamped to the
     limit (a start beyond ``position_limits`` but within ``start_limits`` may
     stay there, never move further out). A
-    command holding NaN or inf is treated as zero: the arm holds still.
+    command holding NaN or inf is treated as zero: the arm stops (at once
+    without ``acceleration_limits``, else braking at them).
     ``position`` (7) are the angles; ``state`` (14) is [q; v] with v the
     velocity actually applied, for a servo that follows it.
     """

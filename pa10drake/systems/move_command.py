@@ -7,11 +7,13 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from pa10drake.frames import validate_frame
 
-# The flange at the zero pose (straight up), in the base frame: a target that
-# is always reachable, used until com_move or waypoints say otherwise.
+# The target until com_move or waypoints say otherwise (12 values, mm, in
+# the frame frm_ctrl's cur_frm is in: the world, in MakeRmrcDiagram): the
+# pose of the flange at the zero pose (straight up) of a base at the origin.
 HOME_FRAME = np.array([1.0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 1327.0])
 
-# The progress state: the current waypoint (-1 for a com_move target) and
+# The progress state: the current waypoint (-1 when the target is not a
+# waypoint: the constructor's frame or a com_move target) and
 # the time arrival was first reported (-1 before).
 _INDEX, _ARRIVED_AT = 0, 1
 
@@ -33,8 +35,8 @@ class MoveCommand(LeafSystem):
         output_ports:
         - frame
 
-    ``frame`` (12) is the target last given by ``com_move``, or the current
-    waypoint. With waypoints, once ``state`` (frm_ctrl's arrival flag) has
+    ``frame`` (12) is the target last given by ``com_move``, the current
+    waypoint, or else the constructor's ``frame`` (HOME_FRAME by default). With waypoints, once ``state`` (frm_ctrl's arrival flag) has
     read 1 for ``dwell_time`` seconds, the next waypoint becomes the target
     (back to the first when ``loop``). ``state`` is sampled by a periodic
     discrete update, so ``frame`` depends on discrete state only, never
@@ -99,7 +101,7 @@ class MoveCommand(LeafSystem):
             self._waypoints_index).get_value().copy()
 
     def waypoint_index(self, context) -> int:
-        """The current waypoint, or -1 when the target came from com_move."""
+        """The current waypoint, or -1 when the target is not a waypoint."""
         return int(context.get_discrete_state(self._progress_index)
                    .GetAtIndex(_INDEX))
 
