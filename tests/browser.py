@@ -20,13 +20,15 @@ def chromium():
 
 
 def screenshot(url, out: Path):
-    """Renders ``url`` into ``out`` (PNG) after 8 s of wall time. (Virtual
+    """Renders ``url`` into ``out`` (PNG) after 20 s of wall time (8 s was
+    too little for Drake 1.51's live page on a slow day of a 2-vCPU VM: the
+    scene had not arrived). (Virtual
     time, --virtual-time-budget, never settles on a live Meshcat page, whose
     websocket stays open, and now and then hangs on a replay too.)"""
     with tempfile.TemporaryDirectory() as profile:
         subprocess.run(
             [chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
-             "--timeout=8000", f"--screenshot={out}", url],
+             "--timeout=20000", f"--screenshot={out}", url],
             check=True, capture_output=True, timeout=120)
     return out
 
