@@ -3,6 +3,7 @@
 import shutil
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -20,17 +21,29 @@ def chromium():
 
 
 def screenshot(url, out: Path):
-    """Renders ``url`` into ``out`` (PNG) after 20 s of wall time (8 s was
-    too little for Drake 1.51's live page on a slow day of a 2-vCPU VM: the
-    scene had not arrived). (Virtual
-    time, --virtual-time-budget, never settles on a live Meshcat page, whose
-    websocket stays open, and now and then hangs on a replay too.)"""
+    """Renders ``url`` into ``out`` (PNG). Chromium takes the picture once
+    the page has loaded (``--timeout`` only bounds the wait), which on a live
+    Meshcat page can be before the websocket has delivered the scene: callers
+    that wait for content use :func:`screenshot_until`. (Virtual time,
+    --virtual-time-budget, never settles on a live Meshcat page, whose
+    websocket stays open.)"""
     with tempfile.TemporaryDirectory() as profile:
         subprocess.run(
             [chromium(), *CHROMIUM_FLAGS, f"--user-data-dir={profile}",
              "--timeout=20000", f"--screenshot={out}", url],
             check=True, capture_output=True, timeout=120)
     return out
+
+
+def screenshot_until(url, out: Path, shows, deadline_s=120.0):
+    """Screenshots ``url`` again until ``shows(png)`` is true or the deadline
+    passes; returns the last picture (the caller asserts on it)."""
+    stop = time.monotonic() + deadline_s
+    while True:
+        screenshot(url, out)
+        if shows(out) or time.monotonic() > stop:
+            return out
+        time.sleep(1.0)
 
 
 def arm_blue_pixels(png: Path, region=(0.15, 0.85, 0.15, 0.95)):

@@ -13,7 +13,7 @@ import pytest
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
-from browser import arm_blue_pixels, chromium, screenshot
+from browser import arm_blue_pixels, chromium, screenshot, screenshot_until
 from pa10drake.pa10 import JOINT_NAMES, VELOCITY_LIMITS
 from pa10drake.scenario import LoadScenario
 from pa10drake.frames import frame_from_transform
@@ -24,6 +24,12 @@ from pa10drake.systems import (
 needs_chromium = pytest.mark.skipif(
     chromium() is None and not os.environ.get("CI"),
     reason="no Chromium here (apt-get install chromium); CI installs it")
+
+ARM_SHOWN_PIXELS = 500  # of the arm's blue; the whole arm in view has ~3000
+
+
+def shows_the_arm(png):
+    return arm_blue_pixels(png) > ARM_SHOWN_PIXELS
 
 
 @pytest.fixture(scope="module")
@@ -226,26 +232,28 @@ def test_replay_renders_the_arm_in_chromium(tmp_path):
                       str(replay))
     _, stderr = process.communicate(timeout=300)
     assert process.returncode == 0, stderr
-    shot = screenshot(replay.as_uri(), tmp_path / "replay.png")
+    shot = screenshot_until(replay.as_uri(), tmp_path / "replay.png",
+                            shows_the_arm)
     blue = arm_blue_pixels(shot)
-    assert blue > 500, f"only {blue} arm-blue pixels in the replay"
+    assert blue > ARM_SHOWN_PIXELS, f"only {blue} arm-blue pixels in the replay"
 
 
 @needs_chromium
 def test_live_page_renders_the_arm_in_chromium(tmp_path):
-    process = run_cli("sim", "--duration", "30")
+    process = run_cli("sim", "--duration", "300")
     try:
         line = process.stdout.readline()
         url = re.search(r"Meshcat: (http://\S+)", line).group(1)
         # A user opens the page once the run is under way: the browser must
         # get the whole scene then, not only what is sent after it joined.
         time.sleep(4.0)
-        shot = screenshot(url, tmp_path / "live.png")
+        shot = screenshot_until(url, tmp_path / "live.png", shows_the_arm)
     finally:
         process.kill()
         process.communicate()
     blue = arm_blue_pixels(shot)
-    assert blue > 500, f"only {blue} arm-blue pixels on the live page"
+    assert blue > ARM_SHOWN_PIXELS, (
+        f"only {blue} arm-blue pixels on the live page")
 
 
 @needs_chromium
