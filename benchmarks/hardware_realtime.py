@@ -12,8 +12,8 @@ import tempfile
 from pathlib import Path
 
 TOUR = """
-arm: {kind: hardware}
-loop_waypoints: true
+arm: !HardwareArm {}
+target: !Waypoints {loop: true}
 duration: %(duration)s
 """
 

@@ -94,7 +94,8 @@ from pa10drake.frames import frame_from_transform
 from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, JOINT_NAMES, POSITION_LIMITS, VELOCITY_LIMITS,
     MakePa10Plant)
-from pa10drake.scenario import LoadScenario, Pose
+from pa10drake.scenario import (
+    JointLimits, KinematicArm, LoadScenario, Pose, Waypoints)
 from pa10drake.station import AddRmrc
 
 STEP = 1e-3
@@ -182,15 +183,14 @@ def suite() -> list[Case]:
 def run_pa10drake(case: Case, joint_limits=False):
     """(t, q N×7, hand positions N×3 mm, rotations N×3×3, target index N).
     With ``joint_limits``, jinv keeps to the joint limits (scenario
-    ``jinv: {joint_limits: true}``)."""
+    ``jinv: {joint_limits: {}}``)."""
     scenario = LoadScenario()
-    scenario.jinv.joint_limits = joint_limits
+    scenario.jinv.joint_limits = JointLimits() if joint_limits else None
     scenario.initial_joint_angles_deg = list(case.start_deg)
     scenario.base_in_world = Pose()
     scenario.tool = Pose()
-    scenario.waypoints = []
-    scenario.dwell_time = 0.0
-    scenario.arm.kind = "kinematic"
+    scenario.target = Waypoints(poses=[], dwell_time=0.0)
+    scenario.arm = KinematicArm()
     scenario.meshcat = False
     scenario.time_step = STEP
     scenario.frm_ctrl.k_pv, scenario.frm_ctrl.v_m = K_PV, V_M

@@ -33,10 +33,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantValueSource
 
-from pa10drake.frames import transform_from_frame
 from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, POSITION_LIMITS, VELOCITY_LIMITS, MakePa10Plant)
-from pa10drake.scenario import LoadScenario, Pose
+from pa10drake.scenario import (
+    DynamicArm, JointLimits, KinematicArm, LoadScenario, Pose)
 from pa10drake.station import MakeRmrcDiagram
 
 STEP = 1e-3
@@ -45,17 +45,17 @@ STEP = 1e-3
 def figure_scenario(kind="kinematic"):
     """Default start, flange as the tool, base at the origin, one target."""
     scenario = LoadScenario()
-    scenario.arm.kind = kind
+    scenario.arm = {"kinematic": KinematicArm, "dynamic": DynamicArm}[kind]()
     scenario.base_in_world = Pose()
     scenario.tool = Pose()
-    scenario.waypoints = [Pose(xyz_mm=[650.0, 250.0, 500.0],
-                               rpy_deg=[180.0, 0.0, 0.0])]
+    scenario.target.poses = [Pose(xyz_mm=[650.0, 250.0, 500.0],
+                                  rpy_deg=[180.0, 0.0, 0.0])]
     return scenario
 
 
 def make_figure(kind="kinematic", meshcat=None, joint_limits=False):
     scenario = figure_scenario(kind)
-    scenario.jinv.joint_limits = joint_limits
+    scenario.jinv.joint_limits = JointLimits() if joint_limits else None
     return MakeRmrcDiagram(scenario, meshcat)
 
 
@@ -71,7 +71,7 @@ def make_drake_diff_ik():
         plant, plant.world_frame(), plant.GetFrameByName(FLANGE_FRAME_NAME),
         STEP, params))
     target = builder.AddSystem(ConstantValueSource(AbstractValue.Make(
-        transform_from_frame(scenario.waypoints[0].frame()))))
+        scenario.target.poses[0].transform())))
     builder.Connect(target.get_output_port(),
                     integrator.GetInputPort("X_AE_desired"))
     diagram = builder.Build()

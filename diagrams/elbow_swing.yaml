@@ -11,9 +11,9 @@ mixer:
   cartesian: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
   joint: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
 jinv: {priority: strict}
-joint_input: elbow
-elbow: {amplitude_deg: 50.0, period: 10.0, gain: 2.0}
-waypoints:
-  - {xyz_mm: [954.855716, 520.346097, 336.711432], rpy_deg: [0.0, 0.0, 75.0]}
-arm: {kind: kinematic}
+joint_task: !ElbowSwing {amplitude_deg: 50.0, period: 10.0, gain: 2.0}
+target: !Waypoints
+  poses:
+    - {xyz_mm: [954.855716, 520.346097, 336.711432], rpy_deg: [0.0, 0.0, 75.0]}
+arm: !KinematicArm {}
 meshcat: true

@@ -14,15 +14,15 @@ initial_joint_angles_deg: [0.0, 30.0, 0.0, 90.0, 0.0, 60.0, 0.0]
 base_in_world: {xyz_mm: [400.0, 200.0, 100.0], rpy_deg: [0.0, 0.0, 30.0]}
 tool: {xyz_mm: [0.0, 0.0, 150.0], rpy_deg: [0.0, 180.0, -45.0]}
 frm_ctrl: {k_pv: 1.0, v_m: 200.0, k_pr: 200.0, tolerance: 1.0}
-waypoints:
-  - {xyz_mm: [950.0, 720.0, 500.0], rpy_deg: [0.0, 0.0, 105.0]}
-  - {xyz_mm: [1100.0, 400.0, 300.0], rpy_deg: [15.0, 0.0, 75.0]}
-  - {xyz_mm: [800.0, 300.0, 450.0], rpy_deg: [0.0, -20.0, 45.0]}
-  - {xyz_mm: [950.0, 520.0, 340.0], rpy_deg: [0.0, 0.0, 75.0]}
-dwell_time: 0.5
-arm:
-  kind: hardware
-  lcm_url: "udpm://239.255.76.67:7667?ttl=0"
+target: !Waypoints
+  poses:
+    - {xyz_mm: [950.0, 720.0, 500.0], rpy_deg: [0.0, 0.0, 105.0]}
+    - {xyz_mm: [1100.0, 400.0, 300.0], rpy_deg: [15.0, 0.0, 75.0]}
+    - {xyz_mm: [800.0, 300.0, 450.0], rpy_deg: [0.0, -20.0, 45.0]}
+    - {xyz_mm: [950.0, 520.0, 340.0], rpy_deg: [0.0, 0.0, 75.0]}
+  dwell_time: 0.5
+arm: !HardwareArm
+  lcm: {lcm_url: "udpm://239.255.76.67:7667?ttl=0"}
   command_period: 0.005
   wait_timeout: 5.0
 meshcat: true

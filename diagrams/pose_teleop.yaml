@@ -8,12 +8,14 @@ duration: 600.0
 initial_joint_angles_deg: [0.0, 30.0, 0.0, 90.0, 0.0, 60.0, 0.0]
 base_in_world: {xyz_mm: [400.0, 200.0, 100.0], rpy_deg: [0.0, 0.0, 30.0]}
 tool: {xyz_mm: [0.0, 0.0, 150.0], rpy_deg: [0.0, 180.0, -45.0]}
-target_input: sliders
-waypoints: []
-joint_input: posture
-posture: {nominal_deg: [0.0, 30.0, 0.0, 90.0, 0.0, 60.0, 0.0], gain: 0.5}
+target: !PoseTeleop {}
+joint_task: !Posture
+  nominal_deg: [0.0, 30.0, 0.0, 90.0, 0.0, 60.0, 0.0]
+  gain: 0.5
 mixer:
   joint: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
-jinv: {priority: strict, joint_limits: true}
-arm: {kind: kinematic}
+jinv:
+  priority: strict
+  joint_limits: {margin_deg: 1.0, time_constant: 0.2}
+arm: !KinematicArm {}
 meshcat: true

@@ -12,13 +12,15 @@ frm_ctrl: {k_pv: 1.0, v_m: 200.0, k_pr: 200.0, tolerance: 1.0}
 mixer:
   cartesian: [1.0, 1.0, 1.0, 1.0, 1.0, 1.0]
   joint: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-joint_velocity: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-waypoints:
-  - {xyz_mm: [950.0, 720.0, 500.0], rpy_deg: [0.0, 0.0, 105.0]}
-  - {xyz_mm: [1100.0, 400.0, 300.0], rpy_deg: [15.0, 0.0, 75.0]}
-  - {xyz_mm: [800.0, 300.0, 450.0], rpy_deg: [0.0, -20.0, 45.0]}
-  - {xyz_mm: [950.0, 520.0, 340.0], rpy_deg: [0.0, 0.0, 75.0]}
-dwell_time: 0.5
-loop_waypoints: false
-arm: {kind: kinematic}
+joint_task: !JointVelocities
+  velocity: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+target: !Waypoints
+  poses:
+    - {xyz_mm: [950.0, 720.0, 500.0], rpy_deg: [0.0, 0.0, 105.0]}
+    - {xyz_mm: [1100.0, 400.0, 300.0], rpy_deg: [15.0, 0.0, 75.0]}
+    - {xyz_mm: [800.0, 300.0, 450.0], rpy_deg: [0.0, -20.0, 45.0]}
+    - {xyz_mm: [950.0, 520.0, 340.0], rpy_deg: [0.0, 0.0, 75.0]}
+  dwell_time: 0.5
+  loop: false
+arm: !KinematicArm {}
 meshcat: true

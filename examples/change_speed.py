@@ -12,7 +12,7 @@ import numpy as np
 
 from pydrake.systems.analysis import Simulator
 
-from pa10drake.scenario import LoadScenario, Pose
+from pa10drake.scenario import LoadScenario, Pose, Waypoints
 from pa10drake.station import MakeRmrcDiagram
 
 
@@ -25,8 +25,8 @@ def main():
     args = parser.parse_args()
 
     scenario = LoadScenario()
-    scenario.waypoints = [Pose(xyz_mm=[950.0, 120.0, 540.0],
-                               rpy_deg=[0.0, 0.0, 75.0])]
+    scenario.target = Waypoints(poses=[Pose(xyz_mm=[950.0, 120.0, 540.0],
+                                            rpy_deg=[0.0, 0.0, 75.0])])
     diagram = MakeRmrcDiagram(scenario, log=True)
     simulator = Simulator(diagram)
     context = simulator.get_mutable_context()

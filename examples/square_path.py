@@ -12,7 +12,7 @@ import numpy as np
 
 from pydrake.systems.analysis import Simulator
 
-from pa10drake.scenario import LoadScenario, Pose
+from pa10drake.scenario import LoadScenario, Pose, Waypoints
 from pa10drake.station import MakeRmrcDiagram
 
 
@@ -29,9 +29,10 @@ def main():
     h = args.side / 2
     corners = [(y - h, z - h), (y + h, z - h), (y + h, z + h), (y - h, z + h),
                (y - h, z - h)]
-    scenario.waypoints = [Pose(xyz_mm=[x, cy, cz], rpy_deg=[0.0, 0.0, 75.0])
-                          for cy, cz in corners]
-    scenario.dwell_time = 0.0
+    scenario.target = Waypoints(
+        poses=[Pose(xyz_mm=[x, cy, cz], rpy_deg=[0.0, 0.0, 75.0])
+               for cy, cz in corners],
+        dwell_time=0.0)
     scenario.duration = 40.0
     diagram = MakeRmrcDiagram(scenario, log=True)
     simulator = Simulator(diagram)

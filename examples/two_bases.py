@@ -13,7 +13,7 @@ import numpy as np
 
 from pydrake.systems.analysis import Simulator
 
-from pa10drake.scenario import LoadScenario, Pose
+from pa10drake.scenario import LoadScenario, Pose, Waypoints
 from pa10drake.station import MakeRmrcDiagram
 
 
@@ -32,7 +32,7 @@ def main():
     for name, base in placements.items():
         scenario = LoadScenario()
         scenario.base_in_world = base
-        scenario.waypoints = [target]
+        scenario.target = Waypoints(poses=[target])
         scenario.duration = args.duration
         diagram = MakeRmrcDiagram(scenario)
         simulator = Simulator(diagram)
@@ -43,7 +43,8 @@ def main():
         q = arm.GetOutputPort("th").Eval(arm.GetMyContextFromRoot(context))
         frame = coord_trans.GetOutputPort("out").Eval(
             coord_trans.GetMyContextFromRoot(context))
-        error = np.linalg.norm(frame[9:] - target.frame()[9:])
+        error = np.linalg.norm(frame[9:] / 1000.0
+                               - target.transform().translation()) * 1000.0
         print(f"{name} at {base.xyz_mm} mm, yaw {base.rpy_deg[2]:.0f} deg:")
         print(f"  joint angles (deg) {np.rad2deg(q).round(1).tolist()}")
         print(f"  tool in world (mm) {frame[9:].round(2).tolist()}, "

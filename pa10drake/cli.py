@@ -29,11 +29,14 @@ def _info(args) -> int:
 
 def _load_scenario(args):
     from pa10drake.scenario import LoadScenario
-    scenario = LoadScenario(args.scenario)
+    scenario = LoadScenario(args.scenario, text=args.scenario_text)
     if args.duration is not None:
         if not args.duration > 0:
             raise ValueError(f"--duration must be > 0, got {args.duration}")
         scenario.duration = args.duration
+    if not scenario.duration > 0:
+        raise ValueError(f"scenario: duration must be > 0, got "
+                         f"{scenario.duration}")
     return scenario
 
 
@@ -78,10 +81,11 @@ def _wait_for_ctrl_c(meshcat):
 
 def _waypoint_text(scenario, move, move_context):
     """"waypoint i/n" of move, or "" when the target comes from sliders."""
-    if scenario.target_input != "waypoints":
+    from pa10drake.scenario import Waypoints
+    if not isinstance(scenario.target, Waypoints):
         return ""
     return (f"waypoint {move.waypoint_index(move_context) + 1}/"
-            f"{len(scenario.waypoints)}")
+            f"{len(scenario.target.poses)}")
 
 
 def _run(simulator, scenario, move, move_context):
@@ -110,26 +114,29 @@ def _run(simulator, scenario, move, move_context):
 
 def _execute(args, scenario, *, command) -> int:
     """Builds the scenario's diagram and runs it: `sim` and `hw` alike."""
-    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
     from pa10drake.plotting import PlotLog
+    from pa10drake.scenario import HardwareArm, PoseTeleop
     from pa10drake.station import MakeRmrcDiagram
 
-    hardware = scenario.arm.kind == "hardware"
+    hardware = isinstance(scenario.arm, HardwareArm)
     meshcat = _start_meshcat(scenario, args)
     want_log = args.log is not None or getattr(args, "plot", None) is not None
     diagram = MakeRmrcDiagram(scenario, meshcat, log=want_log)
     simulator = Simulator(diagram)
-    # The real arm runs at real time; a simulation at real time with
-    # Meshcat (unless told otherwise), flat out headless.
+    ApplySimulatorConfig(scenario.simulator_config, simulator)
+    # The real arm runs at real time; a simulation at --rate, else at real
+    # time with Meshcat unless the scenario sets a rate, flat out headless.
+    configured = scenario.simulator_config.target_realtime_rate
     rate = 1.0 if hardware else args.rate if args.rate is not None else (
-        1.0 if meshcat is not None else 0.0)
+        (configured or 1.0) if meshcat is not None else 0.0)
     simulator.set_target_realtime_rate(rate)
     if getattr(args, "record", None):
         meshcat.StartRecording(frames_per_second=32.0,
                                set_visualizations_while_recording=True)
     if hardware:
-        print(f"waiting for the PA10 driver on {scenario.arm.lcm_url} ...",
-              flush=True)
+        print(f"waiting for the PA10 driver on {scenario.arm.lcm.lcm_url} "
+              f"...", flush=True)
     try:
         simulator.Initialize()
     except RuntimeError as e:
@@ -137,11 +144,11 @@ def _execute(args, scenario, *, command) -> int:
             raise
         raise ValueError(
             f"no status from the PA10 driver on PA10_STATUS at "
-            f"{scenario.arm.lcm_url} within {scenario.arm.wait_timeout} s; "
+            f"{scenario.arm.lcm.lcm_url} within {scenario.arm.wait_timeout} s; "
             f"is `pa10drake driver --emulate` running?") from None
     context = simulator.get_context()
     move = diagram.GetSubsystemByName(
-        "move" if scenario.target_input == "waypoints" else "pose_slider")
+        "pose_slider" if isinstance(scenario.target, PoseTeleop) else "move")
     move_context = move.GetMyContextFromRoot(context)
     late = _count_late_steps(simulator, scenario) if hardware else None
 
@@ -195,8 +202,9 @@ def _count_late_steps(simulator, scenario):
 
 
 def _sim(args) -> int:
+    from pa10drake.scenario import HardwareArm
     scenario = _load_scenario(args)
-    if scenario.arm.kind == "hardware":
+    if isinstance(scenario.arm, HardwareArm):
         raise ValueError("this scenario drives the real arm; run it with "
                          "`pa10drake hw`")
     if args.rate is not None and not args.rate >= 0:
@@ -205,11 +213,13 @@ def _sim(args) -> int:
 
 
 def _hw(args) -> int:
+    from pa10drake.scenario import HardwareArm
     scenario = _load_scenario(args)
     # Any scenario runs on the hardware path here (its arm becomes pa10vel).
-    scenario.arm.kind = "hardware"
+    if not isinstance(scenario.arm, HardwareArm):
+        scenario.arm = HardwareArm()
     if args.lcm_url is not None:
-        scenario.arm.lcm_url = args.lcm_url
+        scenario.arm.lcm.lcm_url = args.lcm_url
     return _execute(args, scenario, command="hw")
 
 
@@ -221,10 +231,18 @@ def _diagram(args) -> int:
     return 0
 
 
-def _add_run_arguments(command, *, default_scenario):
-    """The arguments `sim` and `hw` share."""
+def _add_scenario_arguments(command, *, default_scenario):
     command.add_argument("scenario", nargs="?", default=None,
                          help=f"scenario YAML (default: {default_scenario})")
+    command.add_argument(
+        "--scenario-text", metavar="YAML", default=None,
+        help="YAML merged over the scenario, in Drake's manner, e.g. "
+             "'{arm: !DynamicArm {}, frm_ctrl: {v_m: 100}}'")
+
+
+def _add_run_arguments(command, *, default_scenario):
+    """The arguments `sim` and `hw` share."""
+    _add_scenario_arguments(command, default_scenario=default_scenario)
     command.add_argument("--duration", type=float, default=None,
                          help="seconds to run (default: the scenario's)")
     command.add_argument("--no-meshcat", action="store_true",
@@ -278,8 +296,7 @@ def _parser() -> argparse.ArgumentParser:
         description="Draw the wiring of the scenario's diagram, subsystems "
                     "named by their seed names (the specification's "
                     "figure 2-1).")
-    diagram.add_argument("scenario", nargs="?", default=None,
-                         help="scenario YAML (default: the default tour)")
+    _add_scenario_arguments(diagram, default_scenario="the default tour")
     diagram.add_argument("--out", required=True, metavar="F.svg",
                          help="output file: .svg or .png (needs graphviz's "
                               "dot) or .dot")

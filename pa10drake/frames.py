@@ -21,7 +21,11 @@ IDENTITY_FRAME = np.array([1.0, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0])
 def validate_frame(frame, name: str = "frame") -> np.ndarray:
     """Returns ``frame`` as a float array of 12 after checking it, or raises
     ValueError saying what is wrong: its length, a non-finite entry, or a
-    rotation that is not orthonormal (within 1e-6) or not right-handed."""
+    rotation that is not orthonormal (within 1e-6) or not right-handed. A
+    RigidTransform (metres; what a scenario's poses become) is taken as its
+    frame."""
+    if isinstance(frame, RigidTransform):
+        frame = frame_from_transform(frame)
     try:
         values = np.asarray(frame, dtype=float).reshape(-1)
     except (TypeError, ValueError) as e:

@@ -5,14 +5,16 @@ model file ``models/pa10.urdf`` carries the same limits and records where its
 masses and inertias come from.
 """
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 
+from pydrake.geometry import SceneGraph
 from pydrake.math import RigidTransform
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex
+from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
 
 JOINT_NAMES = ("S1", "S2", "S3", "E1", "E2", "W1", "W2")
 NUM_JOINTS = len(JOINT_NAMES)
@@ -114,3 +116,34 @@ def MakePa10Plant(time_step: float = 0.0) -> MultibodyPlant:
     AddPa10(plant)
     plant.Finalize()
     return plant
+
+
+@dataclasses.dataclass
+class Pa10Model:
+    """One parsed PA10 for a whole diagram: a finalized ``plant`` whose
+    frame ``base`` is welded at ``base_in_world`` in its world, registered
+    with ``scene_graph`` (not yet in any diagram: the system that draws or
+    queries the geometry adds it). Systems that need the kinematics share
+    the plant, each with its own plant Context in its own Context."""
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    instance: ModelInstanceIndex
+
+
+def MakePa10Model(*, base_in_world: RigidTransform | None = None,
+                  time_step: float = 0.0, servoed: bool = False) -> Pa10Model:
+    """Parses the PA10 once into a Pa10Model. ``time_step`` > 0 makes the
+    plant discrete (the dynamic arm steps it); ``servoed`` declares its
+    joint actuators PD-controlled (with placeholder gains, which the
+    dynamic arm sets from the mass matrix: Drake reads them every step)."""
+    scene_graph = SceneGraph()
+    plant = MultibodyPlant(time_step=time_step)
+    plant.set_name("plant")
+    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    instance = AddPa10(plant, X_WB=base_in_world)
+    if servoed:
+        for name in JOINT_NAMES:
+            plant.GetJointActuatorByName(f"{name}_motor").set_controller_gains(
+                PdControllerGains(p=1.0, d=1.0))
+    plant.Finalize()
+    return Pa10Model(plant=plant, scene_graph=scene_graph, instance=instance)

@@ -1,36 +1,90 @@
 """Builders of the specification's diagrams (figure 2-1, simulation;
-figure 2-3, the real arm over LCM)."""
+figure 2-3, the real arm over LCM).
 
+The builder dispatches on the scenario's option types: each option's adder
+adds its system and returns the ports it provides, which AddRmrc wires.
+"""
+
+import contextlib
 import dataclasses
 
 import numpy as np
 
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.lcm import DrakeLcm
+from pydrake.math import RigidTransform
+from pydrake.systems.framework import (
+    Diagram, DiagramBuilder, InputPort, OutputPort)
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
-from pa10drake.frames import compose_frames
-from pa10drake.pa10 import POSITION_LIMITS
-from pa10drake.scenario import LoadScenario, Scenario, ValidateScenario
+from pa10drake.pa10 import (
+    FLANGE_FRAME_NAME, NUM_JOINTS, POSITION_LIMITS, Pa10Model, MakePa10Model)
+from pa10drake.scenario import (
+    DynamicArm, ElbowSwing, HardwareArm, JointTeleop, JointVelocities,
+    KinematicArm, LoadScenario, Posture, PoseTeleop, Scenario, Waypoints)
 from pa10drake.systems import (
-    ArmSimulator, CoordinateTransform, ForwardKinematics, FrameController,
-    ElbowSwivel, JacobianInverse, JacobianTransform, JointJacobian, Mixer,
+    ArmSimulator, CoordinateTransform, ElbowSwivel, ForwardKinematics,
+    FrameController, JacobianInverse, JacobianTransform, JointJacobian, Mixer,
     MoveCommand, Pa10Display, Pa10Hardware, PoseSliders, PostureTask,
     VelocitySliders)
 
-# Loggers MakeRmrcDiagram(log=True) adds: name → (system, output port).
-LOGGED_SIGNALS = {
-    "th": ("vel_7dof", "th"),
-    "vel": ("jinv", "vel"),
-    "frame": ("coord_trans", "out"),
-    "target": ("move", "frame"),
-    "state": ("frm_ctrl", "state"),
-    "diagnostics": ("jinv", "diagnostics"),
-}
+# The signals MakeRmrcDiagram(log=True) records, each in a vector logger
+# named log_<name>: the arm's angles, jinv's joint velocities and
+# diagnostics, the hand frame (coord_trans), the target (move) and
+# frm_ctrl's state.
+LOGGED_SIGNALS = ("th", "vel", "frame", "target", "state", "diagnostics")
+
+
+@contextlib.contextmanager
+def _scenario_field(name):
+    """Names the scenario field in a ValueError raised by a constructor."""
+    try:
+        yield
+    except ValueError as e:
+        message = str(e)  # constructors' messages start with their name
+        if not message.startswith(name.split(".")[0]):
+            message = f"{name}: {message}"
+        raise ValueError(f"scenario: {message}") from None
+
+
+def _transform(pose, name) -> RigidTransform:
+    with _scenario_field(name):
+        return pose.transform()
+
+
+@dataclasses.dataclass
+class ArmPorts:
+    """What an arm adder provides."""
+    system: ArmSimulator | Pa10Hardware
+    vel: InputPort  # the joint velocity command
+    th: OutputPort  # angles for pa10fk, the tasks and jinv
+    display_th: OutputPort  # angles for pa10disp
+    # The poses of the model's geometry when the arm steps the model's
+    # plant itself (the dynamic arm); else None, posed from display_th.
+    geometry_pose: OutputPort | None = None
+
+
+@dataclasses.dataclass
+class JointTaskPorts:
+    """What a joint-task adder provides: j_jacob's joint velocities, and
+    the task's input for the arm's angles (None if it takes none)."""
+    system: object
+    vel: OutputPort
+    th: InputPort | None
+
+
+@dataclasses.dataclass
+class TargetPorts:
+    """What a target adder provides: frm_ctrl's target frame, and move's
+    input for frm_ctrl's state (None for sliders, which do not advance)."""
+    system: MoveCommand | PoseSliders
+    frame: OutputPort
+    state: InputPort | None
 
 
 @dataclasses.dataclass
 class RmrcSystems:
-    """The systems AddRmrc added, by seed name."""
+    """The systems AddRmrc added, by seed name, and what they share."""
     move: MoveCommand | PoseSliders  # the target: waypoints or sliders
     frm_ctrl: FrameController
     coord_trans: CoordinateTransform
@@ -39,141 +93,235 @@ class RmrcSystems:
     mixer: Mixer
     jinv: JacobianInverse
     j_jacob: JointJacobian
-    arm: object
-    joint_input: object  # feeds j_jacob: constant source, slider, posture, elbow
+    arm: ArmSimulator | Pa10Hardware
+    joint_task: object  # feeds j_jacob: constant, sliders, posture, elbow
+    arm_ports: ArmPorts
+    model: Pa10Model  # the one PA10 model of this arm, shared
 
 
-def MakeArm(scenario: Scenario, *, lcm=None):
-    """The arm of the scenario: vel_7dof (kinematic or dynamic) in
-    simulation, pa10vel (over LCM, ``lcm`` or the scenario's URL) on the
-    hardware path."""
-    if scenario.arm.kind == "hardware":
-        return Pa10Hardware(lcm_url=scenario.arm.lcm_url, lcm=lcm,
-                            command_period=scenario.arm.command_period,
-                            wait_timeout=scenario.arm.wait_timeout)
-    return ArmSimulator(mode=scenario.arm.kind,
-                        initial_positions=scenario.initial_positions(),
-                        time_step=scenario.time_step)
+def MakeModel(scenario: Scenario) -> Pa10Model:
+    """The scenario's PA10, parsed once: base at base_in_world; discrete and
+    servoed when the arm is dynamic (the arm steps this very plant)."""
+    X_WB = _transform(scenario.base_in_world, "base_in_world")
+    dynamic = isinstance(scenario.arm, DynamicArm)
+    with _scenario_field("time_step"):
+        if dynamic and not scenario.time_step > 0:
+            raise ValueError(f"must be > 0, got {scenario.time_step}")
+        return MakePa10Model(
+            base_in_world=X_WB,
+            time_step=scenario.time_step if dynamic else 0.0,
+            servoed=dynamic)
 
 
-def ArmAnglesPort(arm):
-    """The arm's port for pa10fk: vel_7dof's th2, pa10vel's th."""
-    return arm.GetOutputPort("th2" if arm.HasOutputPort("th2") else "th")
+def StartHandFrame(scenario: Scenario, model: Pa10Model | None = None
+                   ) -> RigidTransform:
+    """The tool frame in the world at the scenario's start posture, base and
+    tool (on ``model``, the scenario's by default)."""
+    model = model if model is not None else MakeModel(scenario)
+    plant = model.plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, scenario.initial_positions())
+    X_FT = _transform(scenario.tool, "tool")
+    return plant.GetFrameByName(FLANGE_FRAME_NAME).CalcPoseInWorld(
+        context) @ X_FT
 
 
-def StartHandFrame(scenario: Scenario) -> np.ndarray:
-    """The tool frame in the world (12 values, mm) at the scenario's start
-    posture, base and tool."""
-    fk = ForwardKinematics(tool=scenario.tool.frame())
-    context = fk.CreateDefaultContext()
-    fk.GetInputPort("th").FixValue(context, scenario.initial_positions())
-    return compose_frames(scenario.base_in_world.frame(),
-                          fk.GetOutputPort("frame").Eval(context))
+def _add_arm(builder, config, scenario, model, lcm) -> ArmPorts:
+    if isinstance(config, HardwareArm):
+        with _scenario_field("arm"):
+            arm = builder.AddSystem(Pa10Hardware(
+                lcm=lcm if lcm is not None else DrakeLcm(config.lcm),
+                command_period=config.command_period,
+                wait_timeout=config.wait_timeout))
+        th = arm.GetOutputPort("th")
+        return ArmPorts(arm, arm.GetInputPort("vel"), th, th)
+    if not isinstance(config, (KinematicArm, DynamicArm)):
+        raise ValueError(f"scenario: arm: unknown option {config!r}")
+    mode = "dynamic" if isinstance(config, DynamicArm) else "kinematic"
+    with _scenario_field("initial_joint_angles_deg"):
+        arm = builder.AddSystem(ArmSimulator(
+            mode=mode, initial_positions=scenario.initial_positions(),
+            time_step=scenario.time_step, plant=model.plant))
+    return ArmPorts(
+        arm, arm.GetInputPort("vel"), arm.GetOutputPort("th2"),
+        arm.GetOutputPort("th"), arm.GetOutputPort("geometry_pose")
+        if isinstance(config, DynamicArm) else None)
+
+
+def _add_joint_task(builder, config, scenario, model, meshcat
+                    ) -> JointTaskPorts:
+    with _scenario_field("joint_task"):
+        if isinstance(config, JointVelocities):
+            velocity = np.asarray(config.velocity, dtype=float)
+            if velocity.shape != (NUM_JOINTS,) or not np.all(
+                    np.isfinite(velocity)):
+                raise ValueError(f"velocity must be {NUM_JOINTS} finite "
+                                 f"numbers (rad/s), got {config.velocity}")
+            source = builder.AddNamedSystem(
+                "joint_velocity", ConstantVectorSource(velocity))
+            return JointTaskPorts(source, source.get_output_port(), None)
+        if isinstance(config, JointTeleop):
+            if meshcat is None:
+                raise ValueError("!JointTeleop needs Meshcat (run without "
+                                 "--no-meshcat)")
+            slider = builder.AddSystem(VelocitySliders(meshcat))
+            return JointTaskPorts(slider, slider.GetOutputPort("out"), None)
+        if isinstance(config, Posture):
+            task = builder.AddSystem(PostureTask(
+                nominal=np.deg2rad(config.nominal_deg), gain=config.gain))
+        elif isinstance(config, ElbowSwing):
+            task = builder.AddSystem(ElbowSwivel(
+                center=ElbowSwivel.SwivelAngle(scenario.initial_positions(),
+                                               model.plant),
+                amplitude=np.deg2rad(config.amplitude_deg),
+                period=config.period, gain=config.gain, plant=model.plant))
+        else:
+            raise ValueError(f"unknown option {config!r}")
+        return JointTaskPorts(task, task.GetOutputPort("vel"),
+                              task.GetInputPort("th"))
+
+
+def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
+    if isinstance(config, Waypoints):
+        poses = [_transform(pose, f"target.poses[{i}]")
+                 for i, pose in enumerate(config.poses)]
+    with _scenario_field("target"):
+        if isinstance(config, PoseTeleop):
+            if meshcat is None:
+                raise ValueError("!PoseTeleop needs Meshcat (run without "
+                                 "--no-meshcat)")
+            sliders = builder.AddSystem(PoseSliders(
+                meshcat, StartHandFrame(scenario, model)))
+            return TargetPorts(sliders, sliders.GetOutputPort("frame"), None)
+        if not isinstance(config, Waypoints):
+            raise ValueError(f"unknown option {config!r}")
+        move = builder.AddSystem(MoveCommand(
+            waypoints=poses,
+            dwell_time=config.dwell_time, loop=config.loop,
+            period=scenario.time_step))
+        return TargetPorts(move, move.GetOutputPort("frame"),
+                           move.GetInputPort("state"))
 
 
 def _make_jinv(params, k_pr) -> JacobianInverse:
     # One number for a radian's length: frm_ctrl's k_pr also scales jinv's
     # rows in radians (set_param changes only frm_ctrl's, at run time).
-    if not params.joint_limits:
+    limits = params.joint_limits
+    if limits is None:
         return JacobianInverse(priority=params.priority, length_scale=k_pr)
+    margin = np.deg2rad(limits.margin_deg)
+    if not (np.isfinite(margin) and 0 <= margin < POSITION_LIMITS.min()):
+        raise ValueError(f"joint_limits.margin_deg must be >= 0 and below "
+                         f"the smallest limit, got {limits.margin_deg}")
     return JacobianInverse(
         priority=params.priority, length_scale=k_pr,
-        position_limits=POSITION_LIMITS - np.deg2rad(params.limit_margin_deg),
-        limit_time_constant=params.limit_time_constant)
+        position_limits=POSITION_LIMITS - margin,
+        limit_time_constant=limits.time_constant)
 
 
-def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *,
-            arm=None, meshcat=None, prefix: str = "") -> RmrcSystems:
+def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
+            lcm=None, prefix: str = "") -> RmrcSystems:
     """Adds the RMRC figure to ``builder`` and wires it:
     move → frm_ctrl ← coord_trans ← pa10fk.frame; frm_ctrl.vel, pa10fk.jacob
-    → tr_jacob → mixer.cartesian; j_jacob → mixer.joint; mixer → jinv → arm;
-    arm.th2 → pa10fk. The base-in-world frame goes to coord_trans and
-    tr_jacob, the tool to pa10fk, targets are in the world frame. With
-    ``joint_input: sliders`` j_jacob is fed by Meshcat sliders (``slider``),
-    with ``target_input: sliders`` the target by pose sliders
-    (``pose_slider``, in move's place, starting at the hand's start pose);
-    both need ``meshcat``. With ``jinv: {joint_limits: true}`` the arm's
-    angles go to jinv too. ``prefix`` goes before every system's name, so
-    several arms can share one builder (e.g. "arm1/", "arm2/")."""
-    ValidateScenario(scenario)
-    if scenario.target_input == "sliders" and meshcat is None:
-        raise ValueError("scenario: target_input 'sliders' needs Meshcat "
-                         "(run without --no-meshcat)")
-    if scenario.joint_input == "sliders":
-        if meshcat is None:
-            raise ValueError("scenario: joint_input 'sliders' needs Meshcat "
-                             "(run without --no-meshcat)")
-        joint_source = VelocitySliders(meshcat)
-    elif scenario.joint_input == "posture":
-        joint_source = PostureTask(
-            nominal=np.deg2rad(scenario.posture.nominal_deg),
-            gain=scenario.posture.gain)
-    elif scenario.joint_input == "elbow":
-        joint_source = ElbowSwivel(
-            center=ElbowSwivel.SwivelAngle(scenario.initial_positions()),
-            amplitude=np.deg2rad(scenario.elbow.amplitude_deg),
-            period=scenario.elbow.period, gain=scenario.elbow.gain)
-    else:
-        joint_source = ConstantVectorSource(
-            np.asarray(scenario.joint_velocity, float))
-        joint_source.set_name("joint_velocity")
-    X_WB = scenario.base_in_world.frame()
-    if scenario.target_input == "sliders":
-        target_source = PoseSliders(meshcat, StartHandFrame(scenario))
-    else:
-        target_source = MoveCommand(
-            waypoints=[w.frame() for w in scenario.waypoints],
-            dwell_time=scenario.dwell_time, loop=scenario.loop_waypoints,
-            period=scenario.time_step)
-    params = scenario.frm_ctrl
-    add = builder.AddSystem
-    systems = RmrcSystems(
-        move=add(target_source),
-        frm_ctrl=add(FrameController(
-            k_pv=params.k_pv, v_m=params.v_m, k_pr=params.k_pr,
-            tolerance=params.tolerance)),
-        coord_trans=add(CoordinateTransform(trans=X_WB)),
-        pa10fk=add(ForwardKinematics(tool=scenario.tool.frame())),
-        tr_jacob=add(JacobianTransform(trans=X_WB)),
-        mixer=add(Mixer(cartesian_weight=scenario.mixer.cartesian,
-                        joint_weight=scenario.mixer.joint)),
-        jinv=add(_make_jinv(scenario.jinv, scenario.frm_ctrl.k_pr)),
-        j_jacob=add(JointJacobian()),
-        arm=add(arm if arm is not None else MakeArm(scenario)),
-        joint_input=add(joint_source),
-    )
-    if prefix:
-        for field in dataclasses.fields(systems):
-            system = getattr(systems, field.name)
-            system.set_name(prefix + system.get_name())
+    → tr_jacob → mixer.cartesian; joint task → j_jacob → mixer.joint;
+    mixer → jinv → arm; the arm's angles → pa10fk (and to the joint task and
+    jinv when they take them). The base-in-world frame goes to coord_trans
+    and tr_jacob, the tool to pa10fk, targets are in the world frame. One
+    PA10 model (MakeModel) serves pa10fk, the dynamic arm and the elbow
+    task. ``!JointTeleop`` and ``!PoseTeleop`` need ``meshcat``; a
+    ``!HardwareArm`` uses ``lcm`` (a DrakeLcm) if given. ``prefix`` goes
+    before every system's name, so several arms can share one builder (e.g.
+    "arm1/", "arm2/"). Raises ValueError naming the scenario field a value
+    was refused in."""
+    model = MakeModel(scenario)
+    X_WB = _transform(scenario.base_in_world, "base_in_world")
+    X_FT = _transform(scenario.tool, "tool")
+    named = _PrefixedBuilder(builder, prefix)
+    add = named.AddSystem
+    target = _add_target(named, scenario.target, scenario, model, meshcat)
+    with _scenario_field("frm_ctrl"):
+        frm_ctrl = add(FrameController(
+            k_pv=scenario.frm_ctrl.k_pv, v_m=scenario.frm_ctrl.v_m,
+            k_pr=scenario.frm_ctrl.k_pr,
+            tolerance=scenario.frm_ctrl.tolerance))
+    coord_trans = add(CoordinateTransform(trans=X_WB))
+    pa10fk = add(ForwardKinematics(model.plant, tool=X_FT))
+    tr_jacob = add(JacobianTransform(trans=X_WB))
+    with _scenario_field("mixer"):
+        mixer = add(Mixer(cartesian_weight=scenario.mixer.cartesian,
+                          joint_weight=scenario.mixer.joint))
+    with _scenario_field("jinv"):
+        jinv = add(_make_jinv(scenario.jinv, scenario.frm_ctrl.k_pr))
+    j_jacob = add(JointJacobian())
+    arm = _add_arm(named, scenario.arm, scenario, model, lcm)
+    joint_task = _add_joint_task(named, scenario.joint_task, scenario, model,
+                                 meshcat)
+
     connect = builder.Connect
-    s = systems
-    connect(s.move.GetOutputPort("frame"), s.frm_ctrl.GetInputPort("ref_frm"))
-    connect(s.pa10fk.GetOutputPort("frame"), s.coord_trans.GetInputPort("in"))
-    connect(s.coord_trans.GetOutputPort("out"),
-            s.frm_ctrl.GetInputPort("cur_frm"))
-    if s.move.HasInputPort("state"):  # move advances through waypoints
-        connect(s.frm_ctrl.GetOutputPort("state"),
-                s.move.GetInputPort("state"))
-    connect(s.frm_ctrl.GetOutputPort("vel"), s.tr_jacob.GetInputPort("vel"))
-    connect(s.pa10fk.GetOutputPort("jacob"), s.tr_jacob.GetInputPort("jacob"))
-    connect(s.tr_jacob.GetOutputPort("y_jacob"),
-            s.mixer.GetInputPort("cartesian"))
-    if s.joint_input.HasInputPort("th"):  # a task of the arm's posture
-        connect(ArmAnglesPort(s.arm), s.joint_input.GetInputPort("th"))
-    # Tasks name their joint velocities "vel"; slider and the constant
-    # source have one output.
-    connect(s.joint_input.GetOutputPort("vel")
-            if s.joint_input.HasOutputPort("vel")
-            else s.joint_input.get_output_port(0),
-            s.j_jacob.GetInputPort("vel"))
-    connect(s.j_jacob.GetOutputPort("y_jacob"), s.mixer.GetInputPort("joint"))
-    connect(s.mixer.GetOutputPort("out"), s.jinv.GetInputPort("y_jacob"))
-    connect(s.jinv.GetOutputPort("vel"), s.arm.GetInputPort("vel"))
-    if s.jinv.HasInputPort("th"):  # jinv keeps to the joint limits
-        connect(ArmAnglesPort(s.arm), s.jinv.GetInputPort("th"))
-    connect(ArmAnglesPort(s.arm), s.pa10fk.GetInputPort("th"))
-    return systems
+    connect(target.frame, frm_ctrl.GetInputPort("ref_frm"))
+    if target.state is not None:
+        connect(frm_ctrl.GetOutputPort("state"), target.state)
+    connect(pa10fk.GetOutputPort("frame"), coord_trans.GetInputPort("in"))
+    connect(coord_trans.GetOutputPort("out"), frm_ctrl.GetInputPort("cur_frm"))
+    connect(frm_ctrl.GetOutputPort("vel"), tr_jacob.GetInputPort("vel"))
+    connect(pa10fk.GetOutputPort("jacob"), tr_jacob.GetInputPort("jacob"))
+    connect(tr_jacob.GetOutputPort("y_jacob"), mixer.GetInputPort("cartesian"))
+    if joint_task.th is not None:
+        connect(arm.th, joint_task.th)
+    connect(joint_task.vel, j_jacob.GetInputPort("vel"))
+    connect(j_jacob.GetOutputPort("y_jacob"), mixer.GetInputPort("joint"))
+    connect(mixer.GetOutputPort("out"), jinv.GetInputPort("y_jacob"))
+    connect(jinv.GetOutputPort("vel"), arm.vel)
+    if scenario.jinv.joint_limits is not None:
+        connect(arm.th, jinv.GetInputPort("th"))
+    connect(arm.th, pa10fk.GetInputPort("th"))
+    return RmrcSystems(
+        move=target.system, frm_ctrl=frm_ctrl, coord_trans=coord_trans,
+        pa10fk=pa10fk, tr_jacob=tr_jacob, mixer=mixer, jinv=jinv,
+        j_jacob=j_jacob, arm=arm.system, joint_task=joint_task.system,
+        arm_ports=arm, model=model)
+
+
+class _PrefixedBuilder:
+    """What the option adders see of the builder: AddSystem and
+    AddNamedSystem put ``prefix`` before the name."""
+
+    def __init__(self, builder, prefix):
+        self._builder = builder
+        self._prefix = prefix
+
+    def AddSystem(self, system):
+        return self._builder.AddNamedSystem(
+            self._prefix + system.get_name(), system)
+
+    def AddNamedSystem(self, name, system):
+        return self._builder.AddNamedSystem(self._prefix + name, system)
+
+
+def _add_display(builder, systems, scenario, meshcat):
+    """pa10disp on the model's SceneGraph, which goes into the diagram here:
+    posed by the dynamic arm's plant itself, else from the arm's angles
+    (arm_geometry)."""
+    model, arm = systems.model, systems.arm_ports
+    scene_graph = builder.AddNamedSystem("scene_graph", model.scene_graph)
+    geometry_pose = arm.geometry_pose
+    if geometry_pose is None:
+        # A plant outside the diagram: it only turns angles into poses.
+        to_pose = builder.AddNamedSystem(
+            "arm_geometry", MultibodyPositionToGeometryPose(model.plant))
+        builder.Connect(arm.display_th, to_pose.get_input_port())
+        geometry_pose = to_pose.get_output_port()
+    builder.Connect(geometry_pose, scene_graph.get_source_pose_port(
+        model.plant.get_source_id()))
+    display = builder.AddSystem(Pa10Display(
+        meshcat, base_in_world=scenario.base_in_world.transform(),
+        tool=scenario.tool.transform(), model=model))
+    builder.Connect(scene_graph.get_query_output_port(),
+                    display.GetInputPort("query_object"))
+    builder.Connect(arm.display_th, display.GetInputPort("th"))
+    if isinstance(scenario.target, PoseTeleop) or scenario.target.poses:
+        builder.Connect(systems.move.GetOutputPort("frame"),
+                        display.GetInputPort("target"))
 
 
 def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
@@ -181,31 +329,31 @@ def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
     """The specification's figure as a Diagram named "rmrc".
 
     ``scenario`` defaults to the embedded default tour. With ``meshcat``,
-    pa10disp draws the arm (``th``) and the target there. With ``log``, vector
-    loggers named ``log_th``, ``log_vel``, ``log_frame``, ``log_target``,
-    ``log_state`` and ``log_diagnostics`` (jinv's) record every step (see
-    LOGGED_SIGNALS). With a hardware
-    scenario the arm is pa10vel (``lcm`` is an optional DrakeLcm to use);
-    every other subsystem and connection is the same.
+    pa10disp draws the arm (the arm's ``th``) and the target there, on the
+    diagram's one PA10 model, whose SceneGraph joins the diagram as
+    ``scene_graph`` (posed by ``arm_geometry`` from the angles, or by the
+    dynamic arm's plant). With ``log``, vector loggers ``log_<name>``
+    record every step the signals LOGGED_SIGNALS names. With a
+    ``!HardwareArm`` the arm is pa10vel (``lcm`` is an optional DrakeLcm to
+    use); every other subsystem and connection is the same.
     """
     scenario = scenario if scenario is not None else LoadScenario()
     builder = DiagramBuilder()
-    arm = MakeArm(scenario, lcm=lcm)
-    systems = AddRmrc(builder, scenario, arm=arm, meshcat=meshcat)
+    systems = AddRmrc(builder, scenario, meshcat=meshcat, lcm=lcm)
     if meshcat is not None:
-        display = builder.AddSystem(Pa10Display(
-            meshcat, base_in_world=scenario.base_in_world.frame(),
-            tool=scenario.tool.frame()))
-        builder.Connect(systems.arm.GetOutputPort("th"),
-                        display.GetInputPort("th"))
-        if scenario.waypoints or scenario.target_input == "sliders":
-            builder.Connect(systems.move.GetOutputPort("frame"),
-                            display.GetInputPort("target"))
+        _add_display(builder, systems, scenario, meshcat)
     if log:
-        for name, (system, port) in LOGGED_SIGNALS.items():
-            logger = LogVectorOutput(
-                getattr(systems, "arm" if system == "vel_7dof" else system)
-                .GetOutputPort(port), builder, scenario.time_step)
+        signals = {
+            "th": systems.arm_ports.display_th,
+            "vel": systems.jinv.GetOutputPort("vel"),
+            "frame": systems.coord_trans.GetOutputPort("out"),
+            "target": systems.move.GetOutputPort("frame"),
+            "state": systems.frm_ctrl.GetOutputPort("state"),
+            "diagnostics": systems.jinv.GetOutputPort("diagnostics"),
+        }
+        for name in LOGGED_SIGNALS:
+            logger = LogVectorOutput(signals[name], builder,
+                                     scenario.time_step)
             logger.set_name(f"log_{name}")
     diagram = builder.Build()
     diagram.set_name("rmrc")

@@ -51,13 +51,13 @@ def test_sim_refuses_a_bad_scenario(tmp_path):
     bad.write_text("frm_ctrl: {k_pv: 0}\n")
     result = run("sim", str(bad), "--no-meshcat")
     assert result.returncode == 2
-    assert "frm_ctrl.k_pv" in result.stderr
+    assert "scenario: frm_ctrl" in result.stderr and "k_pv" in result.stderr
 
 
 def test_hw_without_a_driver_says_so(tmp_path):
     scenario = tmp_path / "hw.yaml"
     scenario.write_text(
-        'arm: {kind: hardware, lcm_url: "memq://", wait_timeout: 0.5}\n')
+        'arm: !HardwareArm {lcm: {lcm_url: "memq://"}, wait_timeout: 0.5}\n')
     result = run("hw", str(scenario), "--no-meshcat", "--duration", "1")
     assert result.returncode == 2
     assert "no status from the PA10 driver" in result.stderr
@@ -68,3 +68,25 @@ def test_sim_refuses_a_hardware_scenario():
     result = run("sim", "diagrams/hardware.yaml", "--no-meshcat")
     assert result.returncode == 2
     assert "pa10drake hw" in result.stderr
+
+
+def test_scenario_text_overrides_the_file(tmp_path):
+    # The default tour with a dynamic arm and a slower hand, from the command
+    # line alone; a wrong tag there is refused with the option named.
+    log = tmp_path / "run.npz"
+    result = run("sim", "diagrams/simulation.yaml", "--no-meshcat",
+                 "--duration", "0.5", "--log", str(log), "--scenario-text",
+                 "{arm: !DynamicArm {}, frm_ctrl: {v_m: 50}}")
+    assert result.returncode == 0, result.stderr
+    speed = np.linalg.norm(np.diff(np.load(log)["frame"][:, 9:], axis=0),
+                           axis=1) / 1e-3
+    assert 40.0 < speed[-100:].min() and speed[-100:].max() <= 50.0
+    dot = tmp_path / "d.dot"
+    result = run("diagram", "--out", str(dot), "--depth", "2",
+                 "--scenario-text", "{arm: !DynamicArm {}}")
+    assert result.returncode == 0, result.stderr
+    assert "plant" in dot.read_text()  # the dynamic arm's MultibodyPlant
+    result = run("diagram", "--out", str(dot),
+                 "--scenario-text", "{arm: !Flying {}}")
+    assert result.returncode == 2
+    assert "Flying" in result.stderr and "'arm'" in result.stderr

@@ -160,7 +160,7 @@ def test_pose_teleop_moves_the_hand_to_the_sliders(meshcat):
         return diagram.GetSubsystemByName(f"log_{name}").FindLog(
             context).data()
 
-    start = StartHandFrame(scenario)
+    start = frame_from_transform(StartHandFrame(scenario))
     # Untouched sliders: the arm waits (settling only the sliders' rounding).
     assert np.abs(log("frame")[9:] - start[9:, None]).max() < 0.1
     meshcat.SetSliderValue("z (mm)", meshcat.GetSliderValue("z (mm)") - 100)
@@ -174,14 +174,14 @@ def test_pose_teleop_moves_the_hand_to_the_sliders(meshcat):
     meshcat.DeleteAddedControls()
 
 
-def test_pose_teleop_needs_meshcat_and_no_waypoints():
-    with pytest.raises(ValueError, match="target_input 'sliders' needs "
-                                         "Meshcat"):
+def test_teleop_needs_meshcat():
+    with pytest.raises(ValueError, match="target: !PoseTeleop needs Meshcat"):
         MakeRmrcDiagram(LoadScenario("diagrams/pose_teleop.yaml"))
-    with pytest.raises(ValueError, match="takes no waypoints"):
-        LoadScenario(data="target_input: sliders\n")
-    with pytest.raises(ValueError, match="target_input must be one of"):
-        LoadScenario(data="target_input: joystick\n")
+    with pytest.raises(ValueError,
+                       match="joint_task: !JointTeleop needs Meshcat"):
+        MakeRmrcDiagram(LoadScenario("diagrams/joint_teleop.yaml"))
+    with pytest.raises(ValueError, match="Joystick"):
+        LoadScenario(data="target: !Joystick {}\n")
 
 
 def test_display_draws_arm_target_tool_and_trail(meshcat):

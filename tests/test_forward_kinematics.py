@@ -6,13 +6,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pydrake.geometry import Meshcat
 from pydrake.lcm import DrakeLcm
 from pydrake.math import RollPitchYaw, RotationMatrix
 
 from dh_model import dh_flange_pose, rotation_angle, rotation_log
-from pa10drake.frames import IDENTITY_FRAME, compose_frames
+from pa10drake.frames import (
+    IDENTITY_FRAME, compose_frames, frame_from_transform)
 from pa10drake.pa10 import POSITION_LIMITS
-from pa10drake.scenario import LoadScenario
+from pa10drake.scenario import JointTeleop, LoadScenario, PoseTeleop
 from pa10drake.station import MakeRmrcDiagram
 from pa10drake.systems import ForwardKinematics
 
@@ -153,10 +155,12 @@ def test_every_scenario_sets_the_specification_tool_in_pa10fk(source):
     # embedded default or a file in diagrams/, against Ry(π)·Rz(π/4) built
     # here from elementary rotations.
     scenario = LoadScenario(DIAGRAMS / source) if source else LoadScenario()
-    np.testing.assert_allclose(scenario.tool.frame(), SPEC_TOOL, atol=1e-12)
-    if "sliders" in (scenario.joint_input, scenario.target_input):
-        return  # sliders need a Meshcat; test_display builds those
-    diagram = MakeRmrcDiagram(scenario, lcm=DrakeLcm("memq://"))
+    np.testing.assert_allclose(frame_from_transform(scenario.tool.transform()),
+                               SPEC_TOOL, atol=1e-12)
+    meshcat = Meshcat() if isinstance(
+        scenario.joint_task, JointTeleop) or isinstance(
+        scenario.target, PoseTeleop) else None  # the sliders need one
+    diagram = MakeRmrcDiagram(scenario, meshcat, lcm=DrakeLcm("memq://"))
     pa10fk = diagram.GetSubsystemByName("pa10fk")
     context = pa10fk.GetMyContextFromRoot(diagram.CreateDefaultContext())
     np.testing.assert_allclose(pa10fk.get_tool(context), SPEC_TOOL,

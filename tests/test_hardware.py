@@ -9,6 +9,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from emulated_driver import AddEmulatedDriver
+from pa10drake.frames import frame_from_transform
 from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import VELOCITY_LIMITS
 from pa10drake.scenario import LoadScenario
@@ -96,7 +97,7 @@ def test_stale_status_sends_zero():
 
 def test_hardware_diagram_reaches_a_waypoint_with_the_emulated_driver():
     scenario = LoadScenario("diagrams/hardware.yaml")
-    scenario.waypoints = scenario.waypoints[:1]
+    scenario.target.poses = scenario.target.poses[:1]
     lcm = DrakeLcm("memq://")
     diagram = MakeRmrcDiagram(scenario, lcm=lcm, log=True)
     # The emulated driver runs in its own diagram, stepped alongside.
@@ -111,7 +112,7 @@ def test_hardware_diagram_reaches_a_waypoint_with_the_emulated_driver():
     assert state.max() == 1.0
     frame = diagram.GetSubsystemByName("log_frame").FindLog(context).data()
     arrival = np.argmax(state > 0.5)
-    target = scenario.waypoints[0].frame()
+    target = frame_from_transform(scenario.target.poses[0].transform())
     assert np.linalg.norm(frame[9:, arrival] - target[9:]) <= 1.0
     commanded = np.array([s.joint_velocity_commanded for s in driver.statuses])
     assert np.all(np.abs(commanded) <= VELOCITY_LIMITS + 1e-12)
@@ -157,4 +158,4 @@ def test_hardware_diagram_without_meshcat_is_figure_2_3():
     shown = MakeRmrcDiagram(LoadScenario("diagrams/hardware.yaml"), Meshcat(),
                             lcm=DrakeLcm("memq://"))
     assert {s.get_name() for s in shown.GetSystems()} == FIGURE_2_3 | {
-        "pa10disp"}
+        "pa10disp", "scene_graph", "arm_geometry"}

@@ -10,7 +10,7 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 
 from pa10drake.frames import pack_sequence
 from pa10drake.pa10 import POSITION_LIMITS, VELOCITY_LIMITS
-from pa10drake.scenario import LoadScenario, Pose
+from pa10drake.scenario import JointLimits, LoadScenario, Pose
 from pa10drake.systems import ForwardKinematics, JacobianInverse
 from pa10drake.systems.jacobian_inverse import DIAGNOSTICS_NAMES, \
     DiagnosticsNames, default_row_scale
@@ -120,12 +120,11 @@ def test_nonfinite_angles_give_zero():
 
 
 def test_scenario_refuses_bad_joint_limit_settings():
-    with pytest.raises(ValueError, match="joint_limits"):
+    # (Bad margins and time constants: test_rmrc's field-naming test.)
+    with pytest.raises(ValueError, match="mapping was expected.* 3"):
         LoadScenario(data="jinv: {joint_limits: 3}\n")
-    with pytest.raises(ValueError, match="jinv.limit_margin_deg"):
-        LoadScenario(data="jinv: {joint_limits: true, limit_margin_deg: -1}\n")
-    with pytest.raises(ValueError, match="jinv.limit_time_constant"):
-        LoadScenario(data="jinv: {limit_time_constant: 0}\n")
+    with pytest.raises(ValueError, match="limit_margin_deg"):
+        LoadScenario(data="jinv: {joint_limits: {limit_margin_deg: 1}}\n")
 
 
 def pose_of(q_deg):
@@ -144,12 +143,13 @@ def test_a_pose_past_a_joint_limit_is_reached_through_the_redundancy(kind):
     # S3, E2 and W2 instead and arrives.
     scenario = bare_scenario([170, 30, 0, 60, 0, 30, 0],
                              pose_of([190, 30, 0, 60, 0, 30, 0]), kind)
-    scenario.jinv.joint_limits = True
+    scenario.jinv.joint_limits = JointLimits()
     t, th, vel, state, _ = run(scenario, 8.0)
     arrived = np.flatnonzero(state == 1.0)
     assert arrived.size, "never arrived"
     assert state[-1] == 1.0
-    margin_limit = POSITION_LIMITS - np.deg2rad(scenario.jinv.limit_margin_deg)
+    margin_limit = POSITION_LIMITS - np.deg2rad(
+        scenario.jinv.joint_limits.margin_deg)
     assert np.all(np.abs(th) <= margin_limit[:, None] + 1e-9)
     assert np.all(speeds(t, th) <= VELOCITY_LIMITS[:, None] * (1 + 1e-9))
     print(f"{kind} with joint limits: arrived at {t[arrived[0]]:.2f} s, "

@@ -10,10 +10,11 @@ import weakref
 
 import pytest
 
+from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import LeafSystem
 
-from pa10drake.scenario import LoadScenario
+from pa10drake.scenario import DynamicArm, JointLimits, LoadScenario
 from pa10drake.station import MakeRmrcDiagram
 
 
@@ -77,6 +78,9 @@ SCENARIOS = {
     "simulation": "diagrams/simulation.yaml",
     "dynamic arm, jinv with joint limits": "diagrams/simulation.yaml",
     "elbow swivel": "diagrams/elbow_swing.yaml",
+    # Every system sharing the dynamic arm's plant, which is itself in the
+    # diagram: pa10fk, the elbow task and the display.
+    "dynamic arm, elbow swivel, display": "diagrams/elbow_swing.yaml",
 }
 
 
@@ -86,9 +90,10 @@ SCENARIOS = {
 def test_every_subsystem_is_freed_with_its_diagram(case):
     scenario = LoadScenario(SCENARIOS[case])
     if case.startswith("dynamic"):
-        scenario.arm.kind = "dynamic"
-        scenario.jinv.joint_limits = True
-    diagram = MakeRmrcDiagram(scenario)
+        scenario.arm = DynamicArm()
+        scenario.jinv.joint_limits = JointLimits()
+    meshcat = Meshcat() if case.endswith("display") else None
+    diagram = MakeRmrcDiagram(scenario, meshcat)
     simulator = Simulator(diagram)
     simulator.AdvanceTo(0.01)
     alive = {system.get_name(): weakref.ref(system)

@@ -6,9 +6,9 @@ import pytest
 from pydrake.systems.analysis import Simulator
 
 from dh_model import dh_flange_pose, rotation_log
-from pa10drake.frames import compose_frames, pack_sequence
+from pa10drake.frames import compose_frames, frame_from_transform, pack_sequence
 from pa10drake.pa10 import VELOCITY_LIMITS
-from pa10drake.scenario import LoadScenario
+from pa10drake.scenario import LoadScenario, Posture
 from pa10drake.station import MakeRmrcDiagram
 from pa10drake.systems import (
     ElbowSwivel, ForwardKinematics, JacobianInverse, PostureTask)
@@ -157,20 +157,20 @@ def test_strict_priority_keeps_the_hand_velocity_under_the_speed_limits():
 def hand_and_posture_errors(posture_on):
     scenario = LoadScenario()
     scenario.jinv.priority = "strict"
-    scenario.joint_input = "posture"
     # A nominal posture the arm can reach by self-motion alone: a step
     # along the null space of the (tool-point) Jacobian at the start.
     q0 = scenario.initial_positions()
     _, _, Vt = np.linalg.svd(jacobian(q0))
-    scenario.posture.nominal_deg = np.rad2deg(q0 + 0.5 * Vt[-1]).tolist()
-    scenario.posture.gain = 0.2
+    scenario.joint_task = Posture(
+        nominal_deg=np.rad2deg(q0 + 0.5 * Vt[-1]).tolist(), gain=0.2)
     scenario.mixer.joint = [1.0 if posture_on else 0.0] * 7
     q0 = scenario.initial_positions()
-    fk = ForwardKinematics(tool=scenario.tool.frame())
+    fk = ForwardKinematics(tool=scenario.tool.transform())
     context = fk.CreateDefaultContext()
     fk.GetInputPort("th").FixValue(context, q0 + [0.05, -0.05, 0, 0.08, 0, 0,
                                                   0])
-    target = compose_frames(scenario.base_in_world.frame(),
+    target = compose_frames(frame_from_transform(
+                                scenario.base_in_world.transform()),
                             fk.GetOutputPort("frame").Eval(context))
     diagram = MakeRmrcDiagram(scenario, log=True)
     root = diagram.CreateDefaultContext()
@@ -181,7 +181,7 @@ def hand_and_posture_errors(posture_on):
     th = diagram.GetSubsystemByName("log_th").FindLog(root).data()
     hand = np.linalg.norm(frame[9:] - target[9:, None], axis=0)
     posture = np.linalg.norm(
-        th - np.deg2rad(scenario.posture.nominal_deg)[:, None], axis=0)
+        th - np.deg2rad(scenario.joint_task.nominal_deg)[:, None], axis=0)
     return hand, posture
 
 
@@ -216,7 +216,7 @@ def test_elbow_scenario_swings_the_elbow_with_the_hand_still():
     context = simulator.get_context()
     th = diagram.GetSubsystemByName("log_th").FindLog(context).data()
     frame = diagram.GetSubsystemByName("log_frame").FindLog(context).data()
-    target = scenario.waypoints[0].frame()
+    target = frame_from_transform(scenario.target.poses[0].transform())
     swivel = [ElbowSwivel.SwivelAngle(th[:, k])
               for k in range(0, th.shape[1], 50)]
     swing = np.rad2deg(np.ptp(swivel))

@@ -1,5 +1,5 @@
 """The wired figure: targets reached in the world frame, limits kept,
-redundancy, scenario loading."""
+redundancy, scenario loading and the builder."""
 
 from pathlib import Path
 
@@ -10,20 +10,28 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
 from dh_model import rotation_angle
-from pa10drake.frames import compose_frames
+from pydrake.common.yaml import yaml_dump_typed
+from pydrake.systems.framework import DiagramBuilder
+
+import pa10drake.pa10
+from pa10drake.frames import compose_frames, frame_from_transform
 from pa10drake.pa10 import POSITION_LIMITS, VELOCITY_LIMITS
-from pa10drake.scenario import LoadScenario, Pose
-from pa10drake.station import MakeRmrcDiagram
+from pa10drake.scenario import (
+    DynamicArm, HardwareArm, KinematicArm, LoadScenario, Pose)
+from pa10drake.station import AddRmrc, MakeRmrcDiagram
 from pa10drake.systems import ForwardKinematics
+
+ARMS = {"kinematic": KinematicArm, "dynamic": DynamicArm}
 
 REPO = Path(__file__).resolve().parent.parent
 
 
 def world_tool_frame(scenario, q):
-    fk = ForwardKinematics(tool=scenario.tool.frame())
+    fk = ForwardKinematics(tool=scenario.tool.transform())
     context = fk.CreateDefaultContext()
     fk.GetInputPort("th").FixValue(context, q)
-    return compose_frames(scenario.base_in_world.frame(),
+    return compose_frames(frame_from_transform(
+                              scenario.base_in_world.transform()),
                           fk.GetOutputPort("frame").Eval(context))
 
 
@@ -70,7 +78,7 @@ def logged(diagram, context, name):
 @pytest.mark.parametrize("mode", ["kinematic", "dynamic"])
 def test_random_world_targets_reached_within_limits(mode):
     scenario = LoadScenario()
-    scenario.arm.kind = mode
+    scenario.arm = ARMS[mode]()
     scenario.frm_ctrl.k_pv = 0.3
     diagram = MakeRmrcDiagram(scenario, log=True)
     q0 = scenario.initial_positions()
@@ -145,22 +153,25 @@ def test_default_tour_visits_every_waypoint_in_order():
     target = logged(diagram, context, "target").data()
     frame = logged(diagram, context, "frame").data()
     arrivals = np.flatnonzero(np.diff(state) > 0.5) + 1
-    assert len(arrivals) >= len(scenario.waypoints)
-    for k, pose in enumerate(scenario.waypoints):
+    assert len(arrivals) >= len(scenario.target.poses)
+    for k, pose in enumerate(scenario.target.poses):
         i = arrivals[k]
-        np.testing.assert_allclose(target[:, i], pose.frame(), atol=1e-9)
+        np.testing.assert_allclose(target[:, i],
+                                   frame_from_transform(pose.transform()),
+                                   atol=1e-9)
         assert np.linalg.norm(frame[9:, i] - target[9:, i]) <= 1.0
 
 
 def test_scenario_file_is_the_embedded_default():
-    assert LoadScenario(REPO / "diagrams" / "simulation.yaml") == LoadScenario()
+    assert yaml_dump_typed(LoadScenario(REPO / "diagrams" / "simulation.yaml")
+                           ) == yaml_dump_typed(LoadScenario())
 
 
 @pytest.mark.parametrize("name", sorted(
     p.name for p in (REPO / "diagrams").glob("*.yaml")))
 def test_every_scenario_file_loads_and_steps(name):
     scenario = LoadScenario(REPO / "diagrams" / name)
-    if scenario.arm.kind == "hardware":  # needs a driver: tests/test_hardware
+    if isinstance(scenario.arm, HardwareArm):  # needs a driver: test_hardware
         return
     from pydrake.geometry import Meshcat
     meshcat = Meshcat() if scenario.meshcat else None
@@ -172,19 +183,84 @@ def test_every_scenario_file_loads_and_steps(name):
     assert np.all(np.isfinite(th)) and th.shape[1] >= 50
 
 
-def test_scenario_refuses_bad_input():
-    with pytest.raises(ValueError, match="unknown"):
+def test_scenario_refuses_unknown_keys_and_tags():
+    with pytest.raises(ValueError, match="no_such_field"):
         LoadScenario(data="no_such_field: 1\n")
-    with pytest.raises(ValueError, match="frm_ctrl.v_m"):
-        LoadScenario(data="frm_ctrl: {v_m: -5}\n")
-    with pytest.raises(ValueError, match="arm.kind"):
-        LoadScenario(data="arm: {kind: flying}\n")
-    with pytest.raises(ValueError, match="initial_joint_angles_deg"):
-        LoadScenario(data="initial_joint_angles_deg: [0, 120, 0, 0, 0, 0, 0]\n")
-    with pytest.raises(ValueError, match=r"waypoints\[0\].xyz_mm"):
-        LoadScenario(data="waypoints: [{xyz_mm: [1, .nan, 3]}]\n")
+    with pytest.raises(ValueError, match="'Flying'.*'arm'"):
+        LoadScenario(data="arm: !Flying {}\n")
+    # Only the chosen option's fields: a kinematic arm has no LCM.
+    with pytest.raises(ValueError, match="lcm"):
+        LoadScenario(data="arm: !KinematicArm {lcm: {lcm_url: 'memq://'}}\n")
+    with pytest.raises(ValueError, match="dwell_time"):
+        LoadScenario(data="target: !PoseTeleop {dwell_time: 1}\n")
     with pytest.raises(ValueError, match="no such file"):
         LoadScenario("/nonexistent.yaml")
+    with pytest.raises(ValueError, match=r"--scenario-text.*nonsense"):
+        LoadScenario(text="{nonsense: 1}")
+
+
+@pytest.mark.parametrize("text, field", [
+    ("frm_ctrl: {v_m: -5}", "frm_ctrl.*v_m"),
+    ("mixer: {joint: [1, 2]}", "mixer"),
+    ("jinv: {priority: fastest}", "jinv: priority"),
+    ("jinv: {joint_limits: {margin_deg: -1}}", "jinv: joint_limits.margin_deg"),
+    ("jinv: {joint_limits: {time_constant: 0}}",
+     "jinv: limit_time_constant"),
+    ("initial_joint_angles_deg: [0, 120, 0, 0, 0, 0, 0]",
+     "initial_joint_angles_deg: vel_7dof: initial position of S2"),
+    ("target: !Waypoints {poses: [{xyz_mm: [1, .nan, 3]}]}",
+     r"target.poses\[0\]: xyz_mm"),
+    ("target: !Waypoints {dwell_time: -1}", "target: move: dwell_time"),
+    ("base_in_world: {rpy_deg: [0, .inf, 0]}", "base_in_world: rpy_deg"),
+    ("joint_task: !Posture {gain: 0}", "joint_task: posture: gain"),
+    ("joint_task: !ElbowSwing {period: 0}", "joint_task: elbow: period"),
+    ("joint_task: !JointVelocities {velocity: [1, 2]}", "joint_task"),
+    ("arm: !HardwareArm {command_period: 0}",
+     "arm: pa10vel: command_period"),
+    ("arm: !HardwareArm {wait_timeout: -1}", "arm: pa10vel: wait_timeout"),
+    ("{arm: !DynamicArm {}, time_step: 0}", "time_step"),
+])
+def test_builder_refuses_bad_values_naming_the_field(text, field):
+    scenario = LoadScenario(text=text)
+    with pytest.raises(ValueError, match=f"^scenario: {field}"):
+        MakeRmrcDiagram(scenario)
+
+
+def test_scenario_text_is_merged_over_the_file():
+    scenario = LoadScenario(
+        REPO / "diagrams" / "hardware.yaml",
+        text="{arm: !HardwareArm {command_period: 0.01}, frm_ctrl: {v_m: 50}}")
+    assert scenario.arm.command_period == 0.01
+    assert scenario.arm.lcm.lcm_url == "udpm://239.255.76.67:7667?ttl=0"
+    assert scenario.frm_ctrl.v_m == 50 and scenario.frm_ctrl.k_pr == 200
+    assert len(scenario.target.poses) == 4
+    # A new tag replaces the option with that option's defaults.
+    assert isinstance(LoadScenario(text="arm: !DynamicArm {}").arm,
+                      DynamicArm)
+
+
+@pytest.mark.parametrize("arm", [KinematicArm, DynamicArm])
+def test_one_pa10_model_per_build_shared_by_every_system(arm, monkeypatch):
+    parses = []
+    add_pa10 = pa10drake.pa10.AddPa10
+    monkeypatch.setattr(pa10drake.pa10, "AddPa10",
+                        lambda *a, **k: parses.append(1) or add_pa10(*a, **k))
+    from pydrake.geometry import Meshcat
+    scenario = LoadScenario(REPO / "diagrams" / "elbow_swing.yaml")
+    scenario.arm = arm()
+    builder = DiagramBuilder()
+    systems = AddRmrc(builder, scenario)
+    assert len(parses) == 1
+    plant = systems.model.plant
+    assert systems.pa10fk.plant() is plant
+    assert systems.joint_task._plant is plant
+    if arm is DynamicArm:
+        assert systems.arm.plant() is plant
+    diagram = MakeRmrcDiagram(scenario, Meshcat())
+    assert len(parses) == 2  # one more build, one more model
+    display = diagram.GetSubsystemByName("pa10disp")
+    assert display.GetSubsystemByName("tool_fk").plant() is \
+        diagram.GetSubsystemByName("pa10fk").plant()
 
 
 def test_diagram_names_follow_the_specification():
@@ -195,8 +271,30 @@ def test_diagram_names_follow_the_specification():
             "jinv", "j_jacob", "vel_7dof"} <= names
 
 
-def test_pose_frame_units():
-    frame = Pose(xyz_mm=[1.0, 2.0, 3.0], rpy_deg=[0.0, 0.0, 90.0]).frame()
+def test_pose_units():
+    frame = frame_from_transform(
+        Pose(xyz_mm=[1.0, 2.0, 3.0], rpy_deg=[0.0, 0.0, 90.0]).transform())
     np.testing.assert_allclose(frame[9:], [1, 2, 3])
     np.testing.assert_allclose(frame[:9], [0, -1, 0, 1, 0, 0, 0, 0, 1],
                                atol=1e-12)
+
+
+def readme_scenario_blocks():
+    text = (REPO / "README.md").read_text()
+    section = text.split("### Scenarios (`diagrams/*.yaml`)")[1].split("\n## ")[0]
+    return [block.split("```")[0] for block in section.split("```yaml\n")[1:]]
+
+
+def test_every_readme_scenario_block_is_a_complete_file_that_builds():
+    from pydrake.geometry import Meshcat
+    from pydrake.lcm import DrakeLcm
+    blocks = readme_scenario_blocks()
+    assert len(blocks) >= 10  # the full file, 3 arms, 4 joint tasks, ...
+    meshcat = Meshcat()
+    for block in blocks:
+        scenario = LoadScenario(data=block)
+        diagram = MakeRmrcDiagram(scenario, meshcat, lcm=DrakeLcm("memq://"))
+        assert diagram.get_name() == "rmrc", block
+        meshcat.DeleteAddedControls()
+    first = LoadScenario(data=blocks[0])
+    assert yaml_dump_typed(first) == yaml_dump_typed(LoadScenario())

@@ -9,9 +9,10 @@ from hypothesis import HealthCheck, given, seed, settings, strategies as st
 
 from pydrake.systems.analysis import Simulator
 
-from pa10drake.frames import compose_frames, pack_sequence
+from pa10drake.frames import compose_frames, frame_from_transform, pack_sequence
 from pa10drake.pa10 import POSITION_LIMITS, VELOCITY_LIMITS
-from pa10drake.scenario import LoadScenario, Pose
+from pa10drake.scenario import (
+    DynamicArm, JointLimits, KinematicArm, LoadScenario, Pose, Posture)
 from pa10drake.station import MakeRmrcDiagram
 from pa10drake.systems import ForwardKinematics, FrameController, JacobianInverse
 
@@ -49,13 +50,16 @@ def run(scenario, duration):
             log("state").data()[0], log("frame").data())
 
 
+ARMS = {"kinematic": KinematicArm, "dynamic": DynamicArm}
+
+
 def bare_scenario(q0_deg, target, kind="kinematic"):
     scenario = LoadScenario()
-    scenario.arm.kind = kind
+    scenario.arm = ARMS[kind]()
     scenario.initial_joint_angles_deg = list(q0_deg)
     scenario.base_in_world = Pose()
     scenario.tool = Pose()
-    scenario.waypoints = [target]
+    scenario.target.poses = [target]
     return scenario
 
 
@@ -133,7 +137,6 @@ def test_target_beyond_a_joint_limit_stops_short(kind):
 def test_garbage_joint_task_holds_the_arm_still():
     scenario = LoadScenario()
     scenario.mixer.joint = [1.0] * 7
-    scenario.joint_velocity = [0.0] * 7
     diagram = MakeRmrcDiagram(scenario, log=True)
     context = diagram.CreateDefaultContext()
     source = diagram.GetSubsystemByName("joint_velocity")
@@ -228,8 +231,8 @@ def closed_loop_diagram(kind, joint_limits):
     key = (kind, joint_limits)
     if key not in _CLOSED_LOOP_DIAGRAMS:
         scenario = LoadScenario()
-        scenario.arm.kind = kind
-        scenario.jinv.joint_limits = joint_limits
+        scenario.arm = ARMS[kind]()
+        scenario.jinv.joint_limits = JointLimits() if joint_limits else None
         _CLOSED_LOOP_DIAGRAMS[key] = MakeRmrcDiagram(scenario, log=True)
     return _CLOSED_LOOP_DIAGRAMS[key]
 
@@ -266,8 +269,10 @@ def test_closed_loop_never_nan_never_past_a_limit(
         system = diagram.GetSubsystemByName(name)
         return system, system.GetMyMutableContextFromRoot(root)
 
-    X_WB = Pose(xyz_mm=base_xyz, rpy_deg=base_rpy).frame()
-    tool = Pose(xyz_mm=tool_xyz, rpy_deg=tool_rpy).frame()
+    X_WB = frame_from_transform(
+        Pose(xyz_mm=base_xyz, rpy_deg=base_rpy).transform())
+    tool = frame_from_transform(
+        Pose(xyz_mm=tool_xyz, rpy_deg=tool_rpy).transform())
     for name in ("coord_trans", "tr_jacob"):
         system, context = service(name)
         system.set_trans(context, X_WB)
@@ -305,13 +310,14 @@ def test_closed_loop_never_nan_never_past_a_limit(
 
 def test_default_tour_looped_for_an_hour_does_not_drift():
     scenario = LoadScenario()
-    scenario.loop_waypoints = True
+    scenario.target.loop = True
     # An hour of simulated time at a 10 ms control step (360,000 steps).
     scenario.time_step = 0.01
     duration = 3600.0
     t, th, vel, state, frame = run(scenario, duration)
     arrivals = np.flatnonzero(np.diff(state) > 0.5) + 1
-    waypoints = np.array([w.frame() for w in scenario.waypoints])
+    waypoints = np.array([frame_from_transform(w.transform())
+                          for w in scenario.target.poses])
     n = len(waypoints)
     loops = len(arrivals) // n
     errors = []
@@ -343,18 +349,16 @@ def test_posture_task_stops_the_null_space_drift():
     drifts = {}
     for posture in (False, True):
         scenario = LoadScenario()
-        scenario.loop_waypoints = True
+        scenario.target.loop = True
         scenario.time_step = 0.01
         if posture:
-            scenario.joint_input = "posture"
+            scenario.joint_task = Posture(
+                nominal_deg=list(scenario.initial_joint_angles_deg), gain=0.5)
             scenario.jinv.priority = "strict"
             scenario.mixer.joint = [1.0] * 7
-            scenario.posture.nominal_deg = list(
-                scenario.initial_joint_angles_deg)
-            scenario.posture.gain = 0.5
         t, th, vel, state, frame = run(scenario, 600.0)
         arrivals = np.flatnonzero(np.diff(state) > 0.5) + 1
-        n = len(scenario.waypoints)
+        n = len(scenario.target.poses)
         loops = len(arrivals) // n
         assert loops >= 15
         drifts[posture] = np.rad2deg(np.abs(

@@ -2,15 +2,13 @@
 
 import numpy as np
 
-from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer
 
 from pa10drake.pa10 import (
     ACCELERATION_LIMITS, JOINT_NAMES, NUM_JOINTS, POSITION_LIMITS,
-    VELOCITY_LIMITS, AddPa10,
-    MakePa10Plant)
+    VELOCITY_LIMITS, MakePa10Model)
 from pa10drake.systems.joint_integrator import JointIntegrator
 
 MODES = ("kinematic", "dynamic")
@@ -33,9 +31,12 @@ class ArmSimulator(Diagram):
         output_ports:
         - th
         - th2
+        - geometry_pose (dynamic mode, plant with geometry)
 
     ``th`` and ``th2`` carry the same joint angles (rad), as in the
-    specification (one for the display, one for pa10fk).
+    specification (one for the display, one for pa10fk). In dynamic mode
+    with a plant registered with a SceneGraph (a Pa10Model's),
+    ``geometry_pose`` is the plant's, for that SceneGraph.
 
     * ``mode="kinematic"``: exact discrete integration of the commanded
       velocities every ``time_step``, each clipped to the PA10's speed limit
@@ -48,11 +49,15 @@ class ArmSimulator(Diagram):
       acceleration-limited, braking before a software limit that is moved
       0.5° inward.
 
-    Both modes start at ``initial_positions`` (default zero).
+    Both modes start at ``initial_positions`` (default zero). In dynamic
+    mode ``plant`` is the MultibodyPlant to step: a Pa10Model's made with
+    ``time_step`` and ``servoed=True`` (shared with the rest of the diagram),
+    or by default one of its own; this system sets its servo gains and
+    default positions.
     """
 
     def __init__(self, mode="kinematic", initial_positions=None,
-                 time_step=1e-3):
+                 time_step=1e-3, *, plant=None):
         super().__init__()
         if mode not in MODES:
             raise ValueError(f"vel_7dof: mode must be one of {MODES}, got "
@@ -72,8 +77,8 @@ class ArmSimulator(Diagram):
                 velocity_limits=DYNAMIC_SPEED_MARGIN * VELOCITY_LIMITS,
                 acceleration_limits=ACCELERATION_LIMITS))
             builder.ExportInput(integrator.GetInputPort("vel"), "vel")
-            plant = builder.AddSystem(_make_servoed_plant(
-                time_step, integrator.checked_positions(
+            plant = builder.AddSystem(_servoed_plant(
+                plant, time_step, integrator.checked_positions(
                     np.zeros(NUM_JOINTS) if initial_positions is None
                     else initial_positions)))
             builder.Connect(integrator.GetOutputPort("state"),
@@ -84,6 +89,9 @@ class ArmSimulator(Diagram):
             builder.Connect(plant.get_state_output_port(),
                             split.get_input_port())
             position = split.get_output_port(0)
+            if plant.geometry_source_is_registered():
+                builder.ExportOutput(plant.get_geometry_pose_output_port(),
+                                     "geometry_pose")
             self._plant = plant
         self._integrator = integrator
         builder.ExportOutput(position, "th")
@@ -110,22 +118,27 @@ class ArmSimulator(Diagram):
             self._plant.SetVelocities(plant_context, np.zeros(NUM_JOINTS))
 
 
-def _make_servoed_plant(time_step, q0) -> MultibodyPlant:
-    # Critically damped PD gains at SERVO_BANDWIDTH per joint, from the
-    # mass matrix's diagonal at the start posture (it includes the reflected
-    # rotor inertia). Gains go in before Finalize, so a finalized copy of the
-    # model gives the inertia.
-    reference = MakePa10Plant()
-    reference_context = reference.CreateDefaultContext()
-    reference.SetPositions(reference_context, q0)
-    inertia = np.diag(reference.CalcMassMatrix(reference_context))
-    plant = MultibodyPlant(time_step=time_step)
-    plant.set_name("plant")
-    AddPa10(plant)
-    for name, m in zip(JOINT_NAMES, inertia):
-        actuator = plant.GetJointActuatorByName(f"{name}_motor")
+def _servoed_plant(plant, time_step, q0):
+    """``plant`` (or a new servoed PA10) with critically damped PD gains at
+    SERVO_BANDWIDTH per joint, from the mass matrix's diagonal at the start
+    posture (it includes the reflected rotor inertia), resting at ``q0``."""
+    if plant is None:
+        plant = MakePa10Model(time_step=time_step, servoed=True).plant
+    actuators = [plant.GetJointActuatorByName(f"{name}_motor")
+                 for name in JOINT_NAMES]
+    if plant.time_step() != time_step or not all(
+            actuator.has_controller() for actuator in actuators):
+        raise ValueError(
+            f"vel_7dof: the dynamic arm's plant must be discrete with "
+            f"time_step {time_step} and PD-controlled actuators "
+            f"(MakePa10Model(time_step=..., servoed=True)); it has time_step "
+            f"{plant.time_step()}")
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, q0)
+    inertia = np.diag(plant.CalcMassMatrix(context))
+    for actuator, m in zip(actuators, inertia):
+        # Drake reads the gains every step, so they may follow Finalize.
         actuator.set_controller_gains(PdControllerGains(
             p=m * SERVO_BANDWIDTH ** 2, d=2 * m * SERVO_BANDWIDTH))
-    plant.Finalize()
     plant.SetDefaultPositions(q0)
     return plant

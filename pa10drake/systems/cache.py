@@ -2,6 +2,7 @@
 
 import weakref
 
+from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import ValueProducer
 
 
@@ -23,3 +24,13 @@ def WeakValueProducer(allocate, calc_method) -> ValueProducer:
     return ValueProducer(
         allocate=allocate,
         calc=lambda context, value: method()(context, value))
+
+
+def PlantContextAllocator(plant, wrap):
+    """An ``allocate`` for a cache entry holding ``wrap(plant Context)``
+    that refers to ``plant`` weakly. A plant shared from a Pa10Model may be
+    a subsystem of the same diagram (the dynamic arm steps it); a strong
+    reference from a C++-owned callable would then keep the whole diagram
+    alive. The system keeps its plant, so the plant outlives the entry."""
+    plant_ref = weakref.ref(plant)
+    return lambda: AbstractValue.Make(wrap(plant_ref().CreateDefaultContext()))

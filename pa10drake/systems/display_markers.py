@@ -8,7 +8,8 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
 from pa10drake.frames import (
-    IDENTITY_FRAME, MM_PER_M, compose_frames, transform_from_frame)
+    IDENTITY_FRAME, MM_PER_M, compose_frames, transform_from_frame,
+    validate_frame)
 
 _AXIS_COLOURS = (Rgba(0.9, 0.1, 0.1, 1), Rgba(0.1, 0.8, 0.1, 1),
                  Rgba(0.1, 0.2, 0.9, 1))
@@ -55,7 +56,8 @@ class Pa10Markers(LeafSystem):
         self.set_name("markers")
         self._meshcat = meshcat
         self._prefix = prefix
-        self._X_WB_frame = np.asarray(base_in_world, dtype=float)
+        self._X_WB_frame = validate_frame(base_in_world,
+                                          "markers base_in_world")
         self._tool_frame = self.DeclareVectorInputPort("tool_frame", 12)
         self._target = self.DeclareVectorInputPort("target", 12)
         self._segments = int(trail_segments)

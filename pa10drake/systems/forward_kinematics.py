@@ -2,15 +2,15 @@
 
 import numpy as np
 
-from pydrake.common.value import AbstractValue
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import (
     BasicVector, LeafSystem, NumericParameterIndex)
 
 from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, MM_PER_M, validate_frame
-from pa10drake.pa10 import FLANGE_FRAME_NAME, NUM_JOINTS, MakePa10Plant
-from pa10drake.systems.cache import WeakValueProducer
+from pa10drake.pa10 import (
+    BASE_FRAME_NAME, FLANGE_FRAME_NAME, NUM_JOINTS, MakePa10Plant)
+from pa10drake.systems.cache import PlantContextAllocator, WeakValueProducer
 
 
 class _KinematicsValue:
@@ -23,8 +23,7 @@ class _KinematicsValue:
 
 
 class ForwardKinematics(LeafSystem):
-    """Pose and Jacobian of the tool point of a PA10, in its base frame
-    (the plant's world frame: the base for the default MakePa10Plant()).
+    """Pose and Jacobian of the tool point of a PA10, in its base frame.
 
     .. pydrake_system::
 
@@ -42,8 +41,10 @@ class ForwardKinematics(LeafSystem):
     expressed in the base frame.
 
     The tool frame in the flange frame is a numeric parameter (identity by
-    default, or ``tool``), set with ``set_tool``; each Context carries its
-    own. The plant
+    default, or ``tool``: 12 values in mm or a RigidTransform in metres),
+    set with ``set_tool``; each Context carries its own. ``plant`` (e.g. a
+    Pa10Model's, shared with the rest of the diagram; where its base is in
+    its world does not matter) defaults to a PA10 of its own. The plant
     Context used for the kinematics lives in a cache entry of this system's
     Context, so Contexts never share it.
     """
@@ -52,8 +53,12 @@ class ForwardKinematics(LeafSystem):
         super().__init__()
         self.set_name("pa10fk")
         self._plant = plant if plant is not None else MakePa10Plant()
-        self._flange = self._plant.GetFrameByName(FLANGE_FRAME_NAME)
-        self._world = self._plant.world_frame()
+        # Frame indices, not Frames: a Frame keeps its plant alive in a way
+        # Python's collector cannot follow, so with a plant that is itself in
+        # the diagram (the dynamic arm's, shared) nothing would be freed.
+        self._flange_index = self._plant.GetFrameByName(
+            FLANGE_FRAME_NAME).index()
+        self._base_index = self._plant.GetFrameByName(BASE_FRAME_NAME).index()
         if self._plant.num_positions() != NUM_JOINTS:
             raise ValueError(
                 f"pa10fk: the plant must have {NUM_JOINTS} positions, has "
@@ -63,17 +68,13 @@ class ForwardKinematics(LeafSystem):
             BasicVector(validate_frame(tool, "pa10fk tool")))
         self._th = self.DeclareVectorInputPort("th", NUM_JOINTS)
 
-        plant = self._plant
-
-        def allocate():
-            return AbstractValue.Make(
-                _KinematicsValue(plant.CreateDefaultContext()))
-
         # The index, not the CacheEntry: pydrake's CacheEntry keeps its
         # system alive, so one held by the system would never be freed.
         kinematics = self.DeclareCacheEntry(
             description="tool pose and Jacobian",
-            value_producer=WeakValueProducer(allocate, self._calc_kinematics),
+            value_producer=WeakValueProducer(
+                PlantContextAllocator(self._plant, _KinematicsValue),
+                self._calc_kinematics),
             prerequisites_of_calc={
                 self.input_port_ticket(self._th.get_index()),
                 self.numeric_parameter_ticket(
@@ -111,14 +112,17 @@ class ForwardKinematics(LeafSystem):
                 f"{self.get_name()}: input port 'th' has a non-finite joint "
                 f"angle {q.tolist()}")
         plant_context = value.plant_context
-        self._plant.SetPositions(plant_context, q)
+        plant = self._plant
+        flange = plant.get_frame(self._flange_index)
+        base = plant.get_frame(self._base_index)
+        plant.SetPositions(plant_context, q)
         tool = context.get_numeric_parameter(self._tool_index).get_value()
-        J_BT = self._plant.CalcJacobianSpatialVelocity(
-            plant_context, JacobianWrtVariable.kV, self._flange,
-            tool[9:] * (1.0 / MM_PER_M), self._world, self._world)
+        J_BT = plant.CalcJacobianSpatialVelocity(
+            plant_context, JacobianWrtVariable.kV, flange,
+            tool[9:] * (1.0 / MM_PER_M), base, base)
         # Tool composition, mm, and Drake's [ω; v] rows to the wire's [v; ω].
         _kernels.tool_kinematics(
-            self._flange.CalcPoseInWorld(plant_context).GetAsMatrix34(),
+            flange.CalcPose(plant_context, base).GetAsMatrix34(),
             J_BT, tool, value.frame, value.jacob)
 
     def _eval_kinematics(self, context) -> _KinematicsValue:

@@ -50,6 +50,9 @@ class Pa10Hardware(Diagram):
         if not command_period > 0:
             raise ValueError(f"pa10vel: command_period must be > 0, got "
                              f"{command_period}")
+        if not wait_timeout > 0:
+            raise ValueError(f"pa10vel: wait_timeout must be > 0, got "
+                             f"{wait_timeout}")
         self._lcm = lcm if lcm is not None else DrakeLcm(lcm_url)
         self._session_id = (session_id if session_id is not None
                             else 1 + secrets.randbelow(2 ** 62))
