@@ -48,11 +48,15 @@ bench: $(STAMP)
 	$(PY) benchmarks/hardware_realtime.py
 
 # 10,000 random closed-loop examples, ten processes of 1,000 with their own
-# seeds; each prints its counts.
+# seeds, then 300 random collision worlds in three; each prints its counts.
 soak: $(STAMP)
 	for seed in 1 2 3 4 5 6 7 8 9 10; do \
 	  PA10_SOAK=1000 PA10_SOAK_SEED=$$seed $(PY) -m pytest -q -s \
 	    tests/test_robustness.py -k closed_loop || exit 1; \
+	done
+	for seed in 1 2 3; do \
+	  PA10_SOAK=100 PA10_SOAK_SEED=$$seed $(PY) -m pytest -q -s \
+	    tests/test_collision.py -k random_worlds || exit 1; \
 	done
 
 clean:

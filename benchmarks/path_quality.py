@@ -191,6 +191,8 @@ def run_pa10drake(case: Case, joint_limits=False):
     scenario.tool = Pose()
     scenario.target = Waypoints(poses=[], dwell_time=0.0)
     scenario.arm = KinematicArm()
+    scenario.obstacles = []  # free space, as for Drake's DiffIK here
+    scenario.collision = None
     scenario.meshcat = False
     scenario.time_step = STEP
     scenario.frm_ctrl.k_pv, scenario.frm_ctrl.v_m = K_PV, V_M

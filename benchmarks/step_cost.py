@@ -14,8 +14,9 @@ step of:
       arithmetic);
 
 then the same figure with the dynamic arm, with the Meshcat display on and
-with jinv keeping to the joint limits, and prints the table and the ratios
-a/b and a/c.
+with jinv keeping to the joint limits, and (d) the figure with the
+collision guard (a table and three boxes), and prints the table and the
+ratios a/b, a/c, d/a and d/b.
 """
 
 import argparse
@@ -36,16 +37,34 @@ from pydrake.systems.primitives import ConstantValueSource
 from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, POSITION_LIMITS, VELOCITY_LIMITS, MakePa10Plant)
 from pa10drake.scenario import (
-    DynamicArm, JointLimits, KinematicArm, LoadScenario, Pose)
+    Box, DynamicArm, JointLimits, KinematicArm, LoadScenario, Obstacle, Pose)
 from pa10drake.station import MakeRmrcDiagram
 
 STEP = 1e-3
 
 
-def figure_scenario(kind="kinematic"):
-    """Default start, flange as the tool, base at the origin, one target."""
+# The guarded figure's world: a table under the base (top at the mounting
+# surface) and three boxes beside the path, none of them touched.
+GUARD_OBSTACLES = [
+    Obstacle(name="table", shape=Box(size_mm=[1600.0, 1400.0, 50.0]),
+             pose=Pose(xyz_mm=[300.0, 100.0, -25.0])),
+    Obstacle(name="box1", shape=Box(size_mm=[200.0, 200.0, 200.0]),
+             pose=Pose(xyz_mm=[900.0, -400.0, 300.0])),
+    Obstacle(name="box2", shape=Box(size_mm=[150.0, 300.0, 150.0]),
+             pose=Pose(xyz_mm=[-500.0, 300.0, 400.0])),
+    Obstacle(name="box3", shape=Box(size_mm=[200.0, 100.0, 400.0]),
+             pose=Pose(xyz_mm=[300.0, 700.0, 300.0])),
+]
+
+
+def figure_scenario(kind="kinematic", guard=False):
+    """Default start, flange as the tool, base at the origin, one target;
+    without the collision guard unless ``guard`` (then GUARD_OBSTACLES)."""
     scenario = LoadScenario()
     scenario.arm = {"kinematic": KinematicArm, "dynamic": DynamicArm}[kind]()
+    scenario.obstacles = GUARD_OBSTACLES if guard else []
+    if not guard:
+        scenario.collision = None
     scenario.base_in_world = Pose()
     scenario.tool = Pose()
     scenario.target.poses = [Pose(xyz_mm=[650.0, 250.0, 500.0],
@@ -53,8 +72,9 @@ def figure_scenario(kind="kinematic"):
     return scenario
 
 
-def make_figure(kind="kinematic", meshcat=None, joint_limits=False):
-    scenario = figure_scenario(kind)
+def make_figure(kind="kinematic", meshcat=None, joint_limits=False,
+                guard=False):
+    scenario = figure_scenario(kind, guard)
     scenario.jinv.joint_limits = JointLimits() if joint_limits else None
     return MakeRmrcDiagram(scenario, meshcat)
 
@@ -142,6 +162,7 @@ def main():
     args = parser.parse_args()
 
     figure = make_figure()
+    guarded = make_figure(guard=True)
     floor = make_floor()
     diff_ik, diff_ik_context = make_drake_diff_ik()
     cases = {
@@ -149,6 +170,8 @@ def main():
         "(b) Drake DiffIK integrator": lambda: per_step_us(
             diff_ik, args.steps, diff_ik_context),
         "(c) floor: 9 Python systems": lambda: per_step_us(floor, args.steps),
+        "(d) figure + collision guard": lambda: per_step_us(
+            guarded, args.steps),
     }
     if not args.no_extras:
         from pydrake.geometry import Meshcat
@@ -179,6 +202,9 @@ def main():
     c = median["(c) floor: 9 Python systems"]
     print(f"ratio a/b (figure / Drake DiffIK): {a / b:.2f}")
     print(f"ratio a/c (figure / framework floor): {a / c:.2f}")
+    d = median["(d) figure + collision guard"]
+    print(f"ratio d/a (guarded / unguarded figure): {d / a:.2f}; "
+          f"d/b (guarded figure / Drake DiffIK): {d / b:.2f}")
 
 
 if __name__ == "__main__":

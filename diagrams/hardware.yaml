@@ -1,7 +1,8 @@
 # The default tour on the real arm: the same control diagram, with pa10vel
 # (LCM to the driver process) where vel_7dof was. The specification's
-# figure 2-3 has no display either: `meshcat: false` builds exactly it;
-# `meshcat: true` (below) also shows the measured arm in Meshcat.
+# figure 2-3 has no display either: `meshcat: false` with `collision: null`
+# builds exactly it; `meshcat: true` (below) also shows the measured arm in
+# Meshcat, and the collision guard (the default) keeps it off the table.
 # Start the driver first:
 #   pa10drake driver --emulate        (the emulator backend; the vendor's
 #                                      library is not available here)

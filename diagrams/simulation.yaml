@@ -23,4 +23,11 @@ target: !Waypoints
   dwell_time: 0.5
   loop: false
 arm: !KinematicArm {}
+# A table under the arm, its top at the base's mounting surface; the
+# collision guard keeps every checked pair 20 mm apart.
+obstacles:
+  - name: table
+    shape: !Box {size_mm: [1600.0, 1400.0, 50.0]}
+    pose: {xyz_mm: [700.0, 300.0, 75.0]}
+collision: {safety_distance_mm: 20.0, influence_distance_mm: 100.0}
 meshcat: true

@@ -45,6 +45,10 @@
       <geometry><cylinder radius="0.09" length="0.095"/></geometry>
       <material name="pa10_white"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.0675"/>
+      <geometry><capsule radius="0.1000" length="0.0078"/></geometry>
+    </collision>
   </link>
 
   <link name="link1">
@@ -58,11 +62,19 @@
       <geometry><cylinder radius="0.08" length="0.202"/></geometry>
       <material name="pa10_white"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.101"/>
+      <geometry><capsule radius="0.0900" length="0.1195"/></geometry>
+    </collision>
     <visual>
       <origin xyz="0 0 0.202" rpy="1.5707963267948966 0 0"/>
       <geometry><cylinder radius="0.085" length="0.2"/></geometry>
       <material name="pa10_blue"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.202" rpy="1.5707963267948966 0 0"/>
+      <geometry><capsule radius="0.0950" length="0.1151"/></geometry>
+    </collision>
   </link>
 
   <link name="link2">
@@ -76,6 +88,10 @@
       <geometry><cylinder radius="0.065" length="0.2"/></geometry>
       <material name="pa10_white"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.1"/>
+      <geometry><capsule radius="0.0750" length="0.1252"/></geometry>
+    </collision>
   </link>
 
   <link name="link3">
@@ -89,11 +105,19 @@
       <geometry><cylinder radius="0.06" length="0.25"/></geometry>
       <material name="pa10_white"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.125"/>
+      <geometry><capsule radius="0.0700" length="0.1779"/></geometry>
+    </collision>
     <visual>
       <origin xyz="0 0 0.25" rpy="1.5707963267948966 0 0"/>
       <geometry><cylinder radius="0.07" length="0.16"/></geometry>
       <material name="pa10_blue"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.25" rpy="1.5707963267948966 0 0"/>
+      <geometry><capsule radius="0.0800" length="0.0825"/></geometry>
+    </collision>
   </link>
 
   <link name="link4">
@@ -107,6 +131,10 @@
       <geometry><cylinder radius="0.055" length="0.2"/></geometry>
       <material name="pa10_white"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.1"/>
+      <geometry><capsule radius="0.0650" length="0.1307"/></geometry>
+    </collision>
   </link>
 
   <link name="link5">
@@ -120,11 +148,19 @@
       <geometry><cylinder radius="0.05" length="0.28"/></geometry>
       <material name="pa10_white"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.14"/>
+      <geometry><capsule radius="0.0600" length="0.2137"/></geometry>
+    </collision>
     <visual>
       <origin xyz="0 0 0.28" rpy="1.5707963267948966 0 0"/>
       <geometry><cylinder radius="0.055" length="0.12"/></geometry>
       <material name="pa10_blue"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.28" rpy="1.5707963267948966 0 0"/>
+      <geometry><capsule radius="0.0650" length="0.0507"/></geometry>
+    </collision>
   </link>
 
   <link name="link6">
@@ -138,6 +174,10 @@
       <geometry><cylinder radius="0.045" length="0.04"/></geometry>
       <material name="pa10_white"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.02"/>
+      <geometry><sphere radius="0.0550"/></geometry>
+    </collision>
   </link>
 
   <link name="link7">
@@ -151,6 +191,10 @@
       <geometry><cylinder radius="0.04" length="0.04"/></geometry>
       <material name="pa10_dark"/>
     </visual>
+    <collision>
+      <origin xyz="0 0 0.02"/>
+      <geometry><sphere radius="0.0500"/></geometry>
+    </collision>
   </link>
 
   <!-- The mechanical interface: 80 mm above the W1 axis. -->

@@ -43,11 +43,16 @@ def _load_scenario(args):
 def _collect_log(diagram, context):
     from pa10drake.station import LOGGED_SIGNALS
     arrays = {}
+    loggers = {system.get_name() for system in diagram.GetSystems()}
     for name in LOGGED_SIGNALS:
+        if f"log_{name}" not in loggers:  # the guard's, with collision: null
+            continue
         log = diagram.GetSubsystemByName(f"log_{name}").FindLog(context)
         arrays["t"] = log.sample_times()
         arrays[name] = log.data().T
-    arrays["state"] = arrays["state"][:, 0]
+    for name in ("state", "min_distance", "active_constraints"):
+        if name in arrays:
+            arrays[name] = arrays[name][:, 0]
     return arrays
 
 
@@ -176,6 +181,8 @@ def _execute(args, scenario, *, command) -> int:
             print(f"log: {args.log}")
         if getattr(args, "plot", None) is not None:
             PlotLog(arrays, args.plot, v_m=scenario.frm_ctrl.v_m,
+                    safety_distance=None if scenario.collision is None
+                    else scenario.collision.safety_distance_mm,
                     title=f"pa10drake {command} "
                           f"{args.scenario or '(default)'}")
             print(f"plot: {args.plot}")
@@ -248,8 +255,9 @@ def _add_run_arguments(command, *, default_scenario):
     command.add_argument("--no-meshcat", action="store_true",
                          help="run without the Meshcat display")
     command.add_argument("--log", metavar="F.npz", default=None,
-                         help="write t, th, vel, frame, target, state and "
-                              "diagnostics arrays")
+                         help="write t, th, vel, frame, target, state, "
+                              "diagnostics, min_distance and "
+                              "active_constraints arrays")
 
 
 def _parser() -> argparse.ArgumentParser:

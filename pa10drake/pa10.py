@@ -10,8 +10,10 @@ from pathlib import Path
 
 import numpy as np
 
-from pydrake.geometry import SceneGraph
-from pydrake.math import RigidTransform
+from pydrake.geometry import (
+    Capsule, CollisionFilterDeclaration, GeometrySet, ProximityProperties,
+    SceneGraph)
+from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
@@ -37,6 +39,19 @@ WRIST_MM = 80.0
 
 FLANGE_FRAME_NAME = "flange"
 BASE_FRAME_NAME = "base"
+
+# The tool's collision shape: a capsule of this radius (m) along the line
+# from the flange to the tool point, from TOOL_CLEARANCE beyond the flange
+# face (the W2 housing, link7, encloses what is nearer) to the tool point
+# (our choice: a slim gripper or pointer; a tool shorter than 50 mm has no
+# shape of its own).
+TOOL_RADIUS = 0.02
+TOOL_CLEARANCE = 0.01
+# Bodies whose collision shapes always overlap or touch, never checked: the
+# wrist's W1 housing (link5) and W2 (link7) are 40 mm apart, and the tool
+# (on the flange) starts just beyond link7, 40 mm from link6.
+UNCHECKED_BODY_PAIRS = (("link5", "link7"), ("link6", FLANGE_FRAME_NAME))
+OBSTACLE_COLOUR = np.array([0.55, 0.45, 0.35, 0.6])
 
 
 def CheckedJointAngles(q, *, what: str, limits=POSITION_LIMITS) -> np.ndarray:
@@ -126,24 +141,66 @@ class Pa10Model:
     queries the geometry adds it). Systems that need the kinematics share
     the plant, each with its own plant Context in its own Context."""
     plant: MultibodyPlant
-    scene_graph: SceneGraph
+    scene_graph: SceneGraph | None  # None: made without geometry
     instance: ModelInstanceIndex
 
 
 def MakePa10Model(*, base_in_world: RigidTransform | None = None,
-                  time_step: float = 0.0, servoed: bool = False) -> Pa10Model:
+                  time_step: float = 0.0, servoed: bool = False,
+                  tool: RigidTransform | None = None,
+                  obstacles=(), geometry: bool = True) -> Pa10Model:
     """Parses the PA10 once into a Pa10Model. ``time_step`` > 0 makes the
     plant discrete (the dynamic arm steps it); ``servoed`` declares its
     joint actuators PD-controlled (with placeholder gains, which the
-    dynamic arm sets from the mass matrix: Drake reads them every step)."""
-    scene_graph = SceneGraph()
+    dynamic arm sets from the mass matrix: Drake reads them every step).
+    ``tool`` (the tool frame in the flange frame) adds the tool's collision
+    capsule (TOOL_RADIUS, flange to tool point); ``obstacles``, a sequence
+    of (name, Shape, pose in the world), are fixed to the world, drawn and
+    collided with. ``geometry=False`` registers no SceneGraph at all (a
+    plant only for kinematics or dynamics without contact)."""
+    scene_graph = SceneGraph() if geometry else None
     plant = MultibodyPlant(time_step=time_step)
     plant.set_name("plant")
-    plant.RegisterAsSourceForSceneGraph(scene_graph)
+    if geometry:
+        plant.RegisterAsSourceForSceneGraph(scene_graph)
     instance = AddPa10(plant, X_WB=base_in_world)
     if servoed:
         for name in JOINT_NAMES:
             plant.GetJointActuatorByName(f"{name}_motor").set_controller_gains(
                 PdControllerGains(p=1.0, d=1.0))
+    proximity = ProximityProperties()
+    # The capsule's segment runs from ``start`` to ``end`` along the line:
+    # its surface from TOOL_CLEARANCE beyond the flange to the tool point.
+    start = TOOL_RADIUS + TOOL_CLEARANCE
+    reach = 0.0 if tool is None else float(np.linalg.norm(tool.translation()))
+    end = reach - TOOL_RADIUS
+    if end > start:
+        axis = tool.translation() / reach
+        # The capsule's axis is its z: turn z onto the flange→tool line.
+        X_FC = RigidTransform(_rotation_taking_z_to(axis),
+                              axis * (start + end) / 2)
+        plant.RegisterCollisionGeometry(
+            plant.GetBodyByName(FLANGE_FRAME_NAME, instance), X_FC,
+            Capsule(TOOL_RADIUS, end - start), "tool", proximity)
+    for name, shape, X_WO in obstacles:
+        plant.RegisterCollisionGeometry(plant.world_body(), X_WO, shape,
+                                        f"obstacle/{name}", proximity)
+        plant.RegisterVisualGeometry(plant.world_body(), X_WO, shape,
+                                     f"obstacle/{name}", OBSTACLE_COLOUR)
     plant.Finalize()
+    if not geometry:
+        return Pa10Model(plant=plant, scene_graph=None, instance=instance)
+    filters = scene_graph.collision_filter_manager()
+    for a, b in UNCHECKED_BODY_PAIRS:
+        filters.Apply(CollisionFilterDeclaration().ExcludeBetween(
+            *(GeometrySet(plant.GetCollisionGeometriesForBody(
+                plant.GetBodyByName(body, instance))) for body in (a, b))))
     return Pa10Model(plant=plant, scene_graph=scene_graph, instance=instance)
+
+
+def _rotation_taking_z_to(axis) -> RotationMatrix:
+    z = np.asarray(axis, dtype=float)
+    helper = np.array([1.0, 0, 0]) if abs(z[0]) < 0.9 else np.array([0, 1.0, 0])
+    x = np.cross(helper, z)
+    x /= np.linalg.norm(x)
+    return RotationMatrix(np.column_stack([x, np.cross(z, x), z]))

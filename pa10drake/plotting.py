@@ -5,12 +5,14 @@ import numpy as np
 from pa10drake.pa10 import JOINT_NAMES, POSITION_LIMITS, VELOCITY_LIMITS
 
 
-def PlotLog(log, filename, *, v_m=None, title="pa10drake run"):
+def PlotLog(log, filename, *, v_m=None, safety_distance=None,
+            title="pa10drake run"):
     """Draws joint angles, joint speeds against their limits, hand position
     error and hand speed over time into ``filename`` (PNG or SVG).
 
     ``log`` is a mapping with t, th, vel, frame, target, state and, when
-    present, jinv's diagnostics (a fifth panel)."""
+    present, jinv's diagnostics (a panel) and the collision guard's
+    min_distance (a panel, against ``safety_distance``, mm)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -28,7 +30,8 @@ def PlotLog(log, filename, *, v_m=None, title="pa10drake run"):
                                         axis=1) / np.diff(t)
 
     diagnostics = log["diagnostics"] if "diagnostics" in log else None
-    rows = 4 if diagnostics is None else 5
+    distance = log["min_distance"] if "min_distance" in log else None
+    rows = 4 + (diagnostics is not None) + (distance is not None)
     fig, axes = plt.subplots(rows, 1, figsize=(9, 2.75 * rows), sharex=True)
     ax = axes[0]
     for i, name in enumerate(JOINT_NAMES):
@@ -78,6 +81,14 @@ def PlotLog(log, filename, *, v_m=None, title="pa10drake run"):
         scale.set_ylim(0, 1.05)
         scale.set_ylabel("velocity scale")
         ax.legend(loc="upper left")
+    if distance is not None:
+        ax = axes[-1]
+        ax.plot(t, distance, label="smallest distance of the checked pairs")
+        if safety_distance is not None:
+            ax.axhline(safety_distance, color="r", ls="--", lw=0.8,
+                       label="safety distance")
+        ax.set_ylabel("clearance (mm)")
+        ax.legend(loc="upper right")
     axes[-1].set_xlabel("time (s); green lines: arrivals")
     fig.tight_layout()
     fig.savefig(filename, dpi=90)

@@ -128,6 +128,50 @@ class PoseTeleop:
     starting at the hand's start pose (pose teleoperation)."""
 
 
+# The world around the arm: obstacles (tagged union Obstacle.shape).
+
+@dataclasses.dataclass
+class Box:
+    size_mm: list[float] = field(default_factory=lambda: [100.0] * 3)
+
+
+@dataclasses.dataclass
+class Sphere:
+    radius_mm: float = 50.0
+
+
+@dataclasses.dataclass
+class Cylinder:
+    """Its axis along the pose's z."""
+    radius_mm: float = 50.0
+    length_mm: float = 100.0
+
+
+@dataclasses.dataclass
+class Obstacle:
+    """A fixed obstacle: ``shape`` at ``pose`` (its centre, world frame)."""
+    name: str = "obstacle"
+    shape: Box | Sphere | Cylinder = field(default_factory=Box)
+    pose: Pose = field(default_factory=Pose)
+
+
+def _default_obstacles():
+    # A table under the arm, its top at the base's mounting surface (the
+    # default base is 100 mm above the world's origin).
+    return [Obstacle(name="table", shape=Box(size_mm=[1600.0, 1400.0, 50.0]),
+                     pose=Pose(xyz_mm=[700.0, 300.0, 75.0]))]
+
+
+@dataclasses.dataclass
+class CollisionParams:
+    """The collision guard: no checked pair (arm or tool against an
+    obstacle, link against non-adjacent link) comes closer than
+    ``safety_distance_mm``; pairs within ``influence_distance_mm`` are
+    watched."""
+    safety_distance_mm: float = 20.0
+    influence_distance_mm: float = 100.0
+
+
 @dataclasses.dataclass
 class FrameControllerParams:
     """frm_ctrl's parameters (the specification's defaults)."""
@@ -187,6 +231,9 @@ class Scenario:
     target: Waypoints | PoseTeleop = field(default_factory=Waypoints)
     arm: KinematicArm | DynamicArm | HardwareArm = field(
         default_factory=KinematicArm)
+    obstacles: list[Obstacle] = field(default_factory=_default_obstacles)
+    # The collision guard (null: none, as in the specification).
+    collision: CollisionParams | None = field(default_factory=CollisionParams)
     meshcat: bool = True
 
     def initial_positions(self) -> np.ndarray:

@@ -10,6 +10,7 @@ import dataclasses
 
 import numpy as np
 
+from pydrake import geometry
 from pydrake.lcm import DrakeLcm
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import (
@@ -20,19 +21,22 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, NUM_JOINTS, POSITION_LIMITS, Pa10Model, MakePa10Model)
 from pa10drake.scenario import (
-    DynamicArm, ElbowSwing, HardwareArm, JointTeleop, JointVelocities,
-    KinematicArm, LoadScenario, Posture, PoseTeleop, Scenario, Waypoints)
+    Box, Cylinder, DynamicArm, ElbowSwing, HardwareArm, JointTeleop,
+    JointVelocities, KinematicArm, LoadScenario, Posture, PoseTeleop,
+    Scenario, Sphere, Waypoints)
 from pa10drake.systems import (
-    ArmSimulator, CoordinateTransform, ElbowSwivel, ForwardKinematics,
+    ArmSimulator, CollisionGuard, CoordinateTransform, ElbowSwivel, ForwardKinematics,
     FrameController, JacobianInverse, JacobianTransform, JointJacobian, Mixer,
     MoveCommand, Pa10Display, Pa10Hardware, PoseSliders, PostureTask,
     VelocitySliders)
 
 # The signals MakeRmrcDiagram(log=True) records, each in a vector logger
-# named log_<name>: the arm's angles, jinv's joint velocities and
-# diagnostics, the hand frame (coord_trans), the target (move) and
-# frm_ctrl's state.
-LOGGED_SIGNALS = ("th", "vel", "frame", "target", "state", "diagnostics")
+# named log_<name>: the arm's angles, the joint velocities it is sent (the
+# guard's), jinv's diagnostics, the hand frame (coord_trans), the target
+# (move), frm_ctrl's state, and the guard's smallest distance (mm) and
+# number of active constraints.
+LOGGED_SIGNALS = ("th", "vel", "frame", "target", "state", "diagnostics",
+                  "min_distance", "active_constraints")
 
 
 @contextlib.contextmanager
@@ -95,14 +99,48 @@ class RmrcSystems:
     j_jacob: JointJacobian
     arm: ArmSimulator | Pa10Hardware
     joint_task: object  # feeds j_jacob: constant, sliders, posture, elbow
+    guard: CollisionGuard | None  # None with collision: null
+    scene_graph: object  # the model's SceneGraph in the diagram, or None
     arm_ports: ArmPorts
     model: Pa10Model  # the one PA10 model of this arm, shared
 
 
+def _shape(obstacle, name):
+    """The pydrake Shape of a scenario obstacle (m)."""
+    config = obstacle.shape
+    with _scenario_field(f"{name}.shape"):
+        if isinstance(config, Box):
+            size = np.asarray(config.size_mm, dtype=float)
+            if size.shape != (3,) or not np.all(np.isfinite(size) & (size > 0)):
+                raise ValueError(f"size_mm must be 3 lengths > 0, got "
+                                 f"{config.size_mm}")
+            return geometry.Box(*(size / 1000.0))
+        values = ([config.radius_mm] if isinstance(config, Sphere)
+                  else [config.radius_mm, config.length_mm])
+        if not all(np.isfinite(v) and v > 0 for v in values):
+            raise ValueError(f"lengths must be > 0, got {values}")
+        if isinstance(config, Sphere):
+            return geometry.Sphere(config.radius_mm / 1000.0)
+        if isinstance(config, Cylinder):
+            return geometry.Cylinder(config.radius_mm / 1000.0,
+                                     config.length_mm / 1000.0)
+        raise ValueError(f"unknown shape {config!r}")
+
+
 def MakeModel(scenario: Scenario) -> Pa10Model:
-    """The scenario's PA10, parsed once: base at base_in_world; discrete and
-    servoed when the arm is dynamic (the arm steps this very plant)."""
+    """The scenario's PA10, parsed once: base at base_in_world, the tool's
+    collision capsule, the obstacles; discrete and servoed when the arm is
+    dynamic (the arm steps this very plant)."""
     X_WB = _transform(scenario.base_in_world, "base_in_world")
+    X_FT = _transform(scenario.tool, "tool")
+    obstacles = []
+    for i, obstacle in enumerate(scenario.obstacles):
+        name = f"obstacles[{i}]"
+        if obstacle.name in [other[0] for other in obstacles]:
+            raise ValueError(f"scenario: {name}.name: {obstacle.name!r} "
+                             f"names another obstacle too")
+        obstacles.append((obstacle.name, _shape(obstacle, name),
+                          _transform(obstacle.pose, f"{name}.pose")))
     dynamic = isinstance(scenario.arm, DynamicArm)
     with _scenario_field("time_step"):
         if dynamic and not scenario.time_step > 0:
@@ -110,7 +148,7 @@ def MakeModel(scenario: Scenario) -> Pa10Model:
         return MakePa10Model(
             base_in_world=X_WB,
             time_step=scenario.time_step if dynamic else 0.0,
-            servoed=dynamic)
+            servoed=dynamic, tool=X_FT, obstacles=obstacles)
 
 
 def StartHandFrame(scenario: Scenario, model: Pa10Model | None = None
@@ -271,15 +309,54 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     connect(joint_task.vel, j_jacob.GetInputPort("vel"))
     connect(j_jacob.GetOutputPort("y_jacob"), mixer.GetInputPort("joint"))
     connect(mixer.GetOutputPort("out"), jinv.GetInputPort("y_jacob"))
-    connect(jinv.GetOutputPort("vel"), arm.vel)
     if scenario.jinv.joint_limits is not None:
         connect(arm.th, jinv.GetInputPort("th"))
     connect(arm.th, pa10fk.GetInputPort("th"))
+    # The geometry is in the diagram when something reads it: the guard,
+    # the display, the dynamic arm's contacts.
+    scene_graph = None
+    if (scenario.collision is not None or meshcat is not None
+            or arm.geometry_pose is not None):
+        scene_graph = _add_geometry(named, model, arm)
+    guard = None
+    if scenario.collision is None:
+        connect(jinv.GetOutputPort("vel"), arm.vel)
+    else:
+        with _scenario_field("collision"):
+            guard = add(CollisionGuard(
+                model.plant, jinv,
+                safety_distance=scenario.collision.safety_distance_mm,
+                influence_distance=scenario.collision.influence_distance_mm))
+        connect(jinv.GetOutputPort("vel"), guard.GetInputPort("vel"))
+        connect(mixer.GetOutputPort("out"), guard.GetInputPort("y_jacob"))
+        connect(arm.th, guard.GetInputPort("th"))
+        connect(scene_graph.get_query_output_port(),
+                guard.GetInputPort("query_object"))
+        connect(guard.GetOutputPort("vel"), arm.vel)
     return RmrcSystems(
         move=target.system, frm_ctrl=frm_ctrl, coord_trans=coord_trans,
         pa10fk=pa10fk, tr_jacob=tr_jacob, mixer=mixer, jinv=jinv,
         j_jacob=j_jacob, arm=arm.system, joint_task=joint_task.system,
-        arm_ports=arm, model=model)
+        guard=guard, scene_graph=scene_graph, arm_ports=arm, model=model)
+
+
+def _add_geometry(builder, model, arm):
+    """The model's SceneGraph in the diagram, posed by the dynamic arm's
+    plant itself (which gets its contacts from it), else from the arm's
+    angles (arm_geometry, on the model's plant outside the diagram)."""
+    scene_graph = builder.AddNamedSystem("scene_graph", model.scene_graph)
+    geometry_pose = arm.geometry_pose
+    if geometry_pose is None:
+        to_pose = builder.AddNamedSystem(
+            "arm_geometry", MultibodyPositionToGeometryPose(model.plant))
+        builder.Connect(arm.display_th, to_pose.get_input_port())
+        geometry_pose = to_pose.get_output_port()
+    else:
+        builder.Connect(scene_graph.get_query_output_port(),
+                        arm.system.GetInputPort("geometry_query"))
+    builder.Connect(geometry_pose, scene_graph.get_source_pose_port(
+        model.plant.get_source_id()))
+    return scene_graph
 
 
 class _PrefixedBuilder:
@@ -297,26 +374,17 @@ class _PrefixedBuilder:
     def AddNamedSystem(self, name, system):
         return self._builder.AddNamedSystem(self._prefix + name, system)
 
+    def Connect(self, source, destination):
+        self._builder.Connect(source, destination)
+
 
 def _add_display(builder, systems, scenario, meshcat):
-    """pa10disp on the model's SceneGraph, which goes into the diagram here:
-    posed by the dynamic arm's plant itself, else from the arm's angles
-    (arm_geometry)."""
-    model, arm = systems.model, systems.arm_ports
-    scene_graph = builder.AddNamedSystem("scene_graph", model.scene_graph)
-    geometry_pose = arm.geometry_pose
-    if geometry_pose is None:
-        # A plant outside the diagram: it only turns angles into poses.
-        to_pose = builder.AddNamedSystem(
-            "arm_geometry", MultibodyPositionToGeometryPose(model.plant))
-        builder.Connect(arm.display_th, to_pose.get_input_port())
-        geometry_pose = to_pose.get_output_port()
-    builder.Connect(geometry_pose, scene_graph.get_source_pose_port(
-        model.plant.get_source_id()))
+    """pa10disp on the diagram's SceneGraph."""
+    arm = systems.arm_ports
     display = builder.AddSystem(Pa10Display(
         meshcat, base_in_world=scenario.base_in_world.transform(),
-        tool=scenario.tool.transform(), model=model))
-    builder.Connect(scene_graph.get_query_output_port(),
+        tool=scenario.tool.transform(), model=systems.model))
+    builder.Connect(systems.scene_graph.get_query_output_port(),
                     display.GetInputPort("query_object"))
     builder.Connect(arm.display_th, display.GetInputPort("th"))
     if isinstance(scenario.target, PoseTeleop) or scenario.target.poses:
@@ -345,13 +413,18 @@ def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
     if log:
         signals = {
             "th": systems.arm_ports.display_th,
-            "vel": systems.jinv.GetOutputPort("vel"),
+            "vel": (systems.guard or systems.jinv).GetOutputPort("vel"),
             "frame": systems.coord_trans.GetOutputPort("out"),
             "target": systems.move.GetOutputPort("frame"),
             "state": systems.frm_ctrl.GetOutputPort("state"),
             "diagnostics": systems.jinv.GetOutputPort("diagnostics"),
         }
-        for name in LOGGED_SIGNALS:
+        if systems.guard is not None:
+            signals["min_distance"] = systems.guard.GetOutputPort(
+                "min_distance")
+            signals["active_constraints"] = systems.guard.GetOutputPort(
+                "active")
+        for name in filter(signals.__contains__, LOGGED_SIGNALS):
             logger = LogVectorOutput(signals[name], builder,
                                      scenario.time_step)
             logger.set_name(f"log_{name}")

@@ -96,7 +96,7 @@ COMPONENTS = [
     ("move", MoveCommand, {"state": 1}, {"frame": 12}),
     ("vel_7dof", ArmSimulator, {"vel": 7}, {"th": 7, "th2": 7}),
     ("vel_7dof", lambda: ArmSimulator(mode="dynamic"), {"vel": 7},
-     {"th": 7, "th2": 7, "geometry_pose": 0}),  # abstract: size 0
+     {"th": 7, "th2": 7}),
     ("integrator", JointIntegrator, {"vel": 7},
      {"position": 7, "state": 14}),
 ]

@@ -150,12 +150,19 @@ def test_hardware_diagram_without_meshcat_is_figure_2_3():
     # The specification's real-arm figure has neither vel_7dof nor pa10disp.
     # `meshcat: false` builds exactly it; with Meshcat pa10drake adds the
     # display of the measured angles (beyond the figure).
+    # The collision guard (on by default) is beyond the figure too;
+    # `collision: null` drops it.
     scenario = LoadScenario("diagrams/hardware.yaml")
     scenario.meshcat = False
+    scenario.collision = None
     diagram = MakeRmrcDiagram(scenario, lcm=DrakeLcm("memq://"))
     assert {s.get_name() for s in diagram.GetSystems()} == FIGURE_2_3
+    guarded = MakeRmrcDiagram(LoadScenario("diagrams/hardware.yaml"),
+                              lcm=DrakeLcm("memq://"))
+    guard = {"guard", "scene_graph", "arm_geometry"}
+    assert {s.get_name() for s in guarded.GetSystems()} == FIGURE_2_3 | guard
     from pydrake.geometry import Meshcat
     shown = MakeRmrcDiagram(LoadScenario("diagrams/hardware.yaml"), Meshcat(),
                             lcm=DrakeLcm("memq://"))
-    assert {s.get_name() for s in shown.GetSystems()} == FIGURE_2_3 | {
-        "pa10disp", "scene_graph", "arm_geometry"}
+    assert {s.get_name() for s in shown.GetSystems()} == FIGURE_2_3 | guard | {
+        "pa10disp"}

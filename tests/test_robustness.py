@@ -53,6 +53,15 @@ def run(scenario, duration):
 ARMS = {"kinematic": KinematicArm, "dynamic": DynamicArm}
 
 
+def unguarded(scenario):
+    """Without the collision guard and its table: the long and random runs
+    here test RMRC itself (random bases would put the default table through
+    the arm). Far from everything the guard changes no bit of q̇
+    (test_collision), so the default tour's figures are the guarded ones."""
+    scenario.obstacles = []
+    scenario.collision = None
+
+
 def bare_scenario(q0_deg, target, kind="kinematic"):
     scenario = LoadScenario()
     scenario.arm = ARMS[kind]()
@@ -60,6 +69,7 @@ def bare_scenario(q0_deg, target, kind="kinematic"):
     scenario.base_in_world = Pose()
     scenario.tool = Pose()
     scenario.target.poses = [target]
+    scenario.obstacles = []  # the default table is under the default base
     return scenario
 
 
@@ -231,6 +241,7 @@ def closed_loop_diagram(kind, joint_limits):
     key = (kind, joint_limits)
     if key not in _CLOSED_LOOP_DIAGRAMS:
         scenario = LoadScenario()
+        unguarded(scenario)
         scenario.arm = ARMS[kind]()
         scenario.jinv.joint_limits = JointLimits() if joint_limits else None
         _CLOSED_LOOP_DIAGRAMS[key] = MakeRmrcDiagram(scenario, log=True)
@@ -310,6 +321,7 @@ def test_closed_loop_never_nan_never_past_a_limit(
 
 def test_default_tour_looped_for_an_hour_does_not_drift():
     scenario = LoadScenario()
+    unguarded(scenario)
     scenario.target.loop = True
     # An hour of simulated time at a 10 ms control step (360,000 steps).
     scenario.time_step = 0.01
@@ -349,6 +361,7 @@ def test_posture_task_stops_the_null_space_drift():
     drifts = {}
     for posture in (False, True):
         scenario = LoadScenario()
+        unguarded(scenario)
         scenario.target.loop = True
         scenario.time_step = 0.01
         if posture:

@@ -1,6 +1,7 @@
 """The specification's components, one Drake system per file."""
 
 from pa10drake.systems.arm_simulator import ArmSimulator
+from pa10drake.systems.collision_guard import CollisionGuard
 from pa10drake.systems.coordinate_transform import CoordinateTransform
 from pa10drake.systems.display import Pa10Display
 from pa10drake.systems.display_markers import Pa10Markers
@@ -22,7 +23,7 @@ from pa10drake.systems.velocity_sliders import (
     SPEC_DEFAULT_CHANNEL, VelocitySliders)
 
 __all__ = [
-    "ArmSimulator", "CoordinateTransform", "ElbowSwivel", "PostureTask", "ForwardKinematics",
+    "ArmSimulator", "CollisionGuard", "CoordinateTransform", "ElbowSwivel", "PostureTask", "ForwardKinematics",
     "FrameController", "JacobianInverse", "JacobianTransform",
     "JointIntegrator", "JointJacobian", "Mixer", "MoveCommand", "Pa10Display",
     "Pa10CommandSender", "Pa10Hardware", "Pa10Markers", "Pa10StatusReceiver",

@@ -28,6 +28,7 @@ class ArmSimulator(Diagram):
         name: vel_7dof
         input_ports:
         - vel
+        - geometry_query (dynamic mode, plant with geometry)
         output_ports:
         - th
         - th2
@@ -36,7 +37,9 @@ class ArmSimulator(Diagram):
     ``th`` and ``th2`` carry the same joint angles (rad), as in the
     specification (one for the display, one for pa10fk). In dynamic mode
     with a plant registered with a SceneGraph (a Pa10Model's),
-    ``geometry_pose`` is the plant's, for that SceneGraph.
+    ``geometry_pose`` is the plant's, for that SceneGraph, and
+    ``geometry_query`` must get that SceneGraph's query output (the plant's
+    contacts).
 
     * ``mode="kinematic"``: exact discrete integration of the commanded
       velocities every ``time_step``, each clipped to the PA10's speed limit
@@ -92,6 +95,8 @@ class ArmSimulator(Diagram):
             if plant.geometry_source_is_registered():
                 builder.ExportOutput(plant.get_geometry_pose_output_port(),
                                      "geometry_pose")
+                builder.ExportInput(plant.get_geometry_query_input_port(),
+                                    "geometry_query")
             self._plant = plant
         self._integrator = integrator
         builder.ExportOutput(position, "th")
@@ -123,7 +128,8 @@ def _servoed_plant(plant, time_step, q0):
     SERVO_BANDWIDTH per joint, from the mass matrix's diagonal at the start
     posture (it includes the reflected rotor inertia), resting at ``q0``."""
     if plant is None:
-        plant = MakePa10Model(time_step=time_step, servoed=True).plant
+        plant = MakePa10Model(time_step=time_step, servoed=True,
+                              geometry=False).plant
     actuators = [plant.GetJointActuatorByName(f"{name}_motor")
                  for name in JOINT_NAMES]
     if plant.time_step() != time_step or not all(

@@ -223,6 +223,30 @@ class JacobianInverse(LeafSystem):
         self._solve(_flat(sequence), self._checked_angles(th), qdot, None)
         return qdot
 
+    def solve_constrained(self, sequence, th, constraints) -> np.ndarray:
+        """Joint velocities for one flat sequence with ``constraints`` (k
+        rows of [bound, row]: row · q̇ = bound, in mm/s and mm per rad) met
+        first: they are the primary task and the sequence's task rows (under
+        strict priority its Cartesian rows alone) are solved in their null
+        space, within the speed limits and, with position limits, the joint
+        limits. The collision guard's re-solve."""
+        n = self._n
+        rows = np.asarray(constraints, dtype=float).reshape(-1, n + 1)
+        task_rows = (self._primary_rows if self._priority == "strict"
+                     else self._rows)
+        table = np.concatenate([
+            rows.ravel(), _flat(sequence)[:task_rows * (n + 1)]])
+        row_scale = np.concatenate([np.ones(len(rows)),
+                                    self._row_scale[:task_rows]])
+        th = self._checked_angles(th)
+        qdot = np.empty(n)
+        _kernels.jinv_solve(
+            table, row_scale, self._inverse_velocity_limits,
+            self._inverse_threshold_sq, self._max_damping_sq, len(rows),
+            qdot, None, th if self._position_limits is not None else None,
+            self._position_limits, self._limit_time_constant)
+        return qdot
+
     def diagnostics(self, sequence, th=None) -> np.ndarray:
         """The ``diagnostics`` vector for one flat sequence."""
         out = np.empty(self._n + 6)

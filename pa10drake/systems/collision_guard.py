@@ -1,0 +1,232 @@
+"""guard: jinv's joint velocities kept clear of obstacles and of the arm
+itself."""
+
+import numpy as np
+
+from pydrake.common.value import AbstractValue
+from pydrake.geometry import QueryObject
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import LeafSystem
+
+from pa10drake.frames import MM_PER_M
+from pa10drake.pa10 import NUM_JOINTS
+from pa10drake.systems.cache import PlantContextAllocator, WeakValueProducer
+
+DEFAULT_SAFETY_DISTANCE_MM = 20.0
+DEFAULT_INFLUENCE_DISTANCE_MM = 100.0
+# The velocity damper's time constant (s): a gap above the safety distance
+# may close no faster than (d − d_s) / τ, so it shrinks exponentially.
+DEFAULT_DAMPER_TIME_CONSTANT = 0.1
+# Rows of the re-solve beyond which the guard gives up and stops the arm.
+MAX_ACTIVE_CONSTRAINTS = 6
+_TOLERANCE = 1e-9  # mm/s, on a damper
+_IMMOVABLE = 1e-6  # mm/rad: a distance no joint changes
+
+
+class _GuardValue:
+    """Per-Context scratch: the plant Context and the latest results."""
+
+    def __init__(self, plant_context):
+        self.plant_context = plant_context
+        self.geometries = {}  # GeometryId -> (body index, R_BG, p_BG)
+        self.vel = np.zeros(NUM_JOINTS)
+        self.min_distance = 0.0
+        self.active = 0
+
+
+class CollisionGuard(LeafSystem):
+    """Keeps the arm (and its tool) at least a safety distance from the
+    obstacles and from itself.
+
+    .. pydrake_system::
+
+        name: guard
+        input_ports:
+        - vel
+        - y_jacob
+        - th
+        - query_object
+        output_ports:
+        - vel
+        - min_distance
+        - active
+
+    ``vel`` (7, rad/s) is jinv's solution for the mixer's sequence
+    ``y_jacob`` at the arm's angles ``th``; ``query_object`` is the
+    SceneGraph of the diagram's Pa10Model (``plant``), posed at ``th``.
+    Every evaluation takes the signed distances d (mm) of the collision
+    pairs within ``influence_distance`` (the model's filters decide which
+    pairs: obstacles against the arm and tool, links against non-adjacent
+    links) and for each a velocity damper on its rate: ḋ ≥ −(d − d_s) / τ
+    (d_s the safety distance, τ ``time_constant``), which lets a gap close
+    ever more slowly and never past d_s, and pushes back out of it. When
+    ``vel`` keeps every damper it passes unchanged (to the bit); otherwise
+    the violated dampers become rows ḋ = −(d − d_s) / τ of the highest
+    priority and jinv solves again with the task below them
+    (``JacobianInverse.solve_constrained``): the part of the motion that
+    does not approach continues, the hand slides along the obstacle.
+    Repeated while another damper is violated, up to MAX_ACTIVE_CONSTRAINTS
+    rows; what the (damped) solve leaves approaching too fast is then
+    scaled down whole, and if nothing suffices the output is zero. ``min_distance``
+    (1, mm) is the smallest d, the influence distance when no pair is
+    within it; ``active`` (1) the number of rows of the re-solve (0 when
+    ``vel`` passed unchanged; −1 when the arm was stopped).
+    """
+
+    def __init__(self, plant, jinv, *,
+                 safety_distance=DEFAULT_SAFETY_DISTANCE_MM,
+                 influence_distance=DEFAULT_INFLUENCE_DISTANCE_MM,
+                 time_constant=DEFAULT_DAMPER_TIME_CONSTANT):
+        super().__init__()
+        self.set_name("guard")
+        if not (np.isfinite(safety_distance) and safety_distance >= 0):
+            raise ValueError(f"guard: safety_distance_mm must be >= 0, got "
+                             f"{safety_distance}")
+        if not (np.isfinite(influence_distance)
+                and influence_distance > safety_distance):
+            raise ValueError(f"guard: influence_distance_mm must be above "
+                             f"the safety distance {safety_distance}, got "
+                             f"{influence_distance}")
+        if not (np.isfinite(time_constant) and time_constant > 0):
+            raise ValueError(f"guard: time_constant must be > 0, got "
+                             f"{time_constant}")
+        self._plant = plant
+        self._jinv = jinv
+        self._safety = float(safety_distance)
+        self._influence = float(influence_distance)
+        self._rate = 1.0 / float(time_constant)
+        self._world_index = plant.world_body().index()
+        self._vel = self.DeclareVectorInputPort("vel", NUM_JOINTS)
+        self._y_jacob = self.DeclareVectorInputPort(
+            "y_jacob", jinv.GetInputPort("y_jacob").size())
+        self._th = self.DeclareVectorInputPort("th", NUM_JOINTS)
+        self._query = self.DeclareAbstractInputPort(
+            "query_object", AbstractValue.Make(QueryObject()))
+        inputs = {self.input_port_ticket(port.get_index()) for port in
+                  (self._vel, self._y_jacob, self._th, self._query)}
+        # The index, not the CacheEntry (see WeakValueProducer).
+        self._guard_index = self.DeclareCacheEntry(
+            description="guarded velocities",
+            value_producer=WeakValueProducer(
+                PlantContextAllocator(plant, _GuardValue), self._calc_guard),
+            prerequisites_of_calc=inputs).cache_index()
+        ticket = {self.cache_entry_ticket(self._guard_index)}
+        self.DeclareVectorOutputPort("vel", NUM_JOINTS, self._calc_vel,
+                                     prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort("min_distance", 1,
+                                     self._calc_min_distance,
+                                     prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort("active", 1, self._calc_active,
+                                     prerequisites_of_calc=ticket)
+
+    def safety_distance(self) -> float:
+        return self._safety
+
+    def _eval(self, context) -> _GuardValue:
+        return self.get_cache_entry(self._guard_index).Eval(context)
+
+    def _calc_vel(self, context, output):
+        output.SetFromVector(self._eval(context).vel)
+
+    def _calc_min_distance(self, context, output):
+        output.SetAtIndex(0, self._eval(context).min_distance)
+
+    def _calc_active(self, context, output):
+        output.SetAtIndex(0, self._eval(context).active)
+
+    def _calc_guard(self, context, abstract_value):
+        value = abstract_value.get_mutable_value()
+        vel = self._vel.Eval(context)
+        th = self._th.Eval(context)
+        query = self._query.Eval(context)
+        pairs = query.ComputeSignedDistancePairwiseClosestPoints(
+            self._influence / MM_PER_M)
+        value.min_distance = min(
+            [pair.distance * MM_PER_M for pair in pairs] + [self._influence])
+        if not pairs:
+            value.vel[:] = vel
+            value.active = 0
+            return
+        rows = self._damper_rows(value, th, query.inspector(), pairs)
+        # A pair no joint can move (a link that only turns about a vertical
+        # axis above a table) constrains nothing.
+        rows = rows[np.abs(rows[:, 1:]).max(axis=1) > _IMMOVABLE]
+        violated = rows[:, 1:] @ vel < rows[:, 0] - _TOLERANCE
+        if not violated.any():
+            value.vel[:] = vel
+            value.active = 0
+            return
+        active = violated.copy()
+        sequence = self._y_jacob.Eval(context)
+        while active.sum() <= MAX_ACTIVE_CONSTRAINTS:
+            qdot = self._jinv.solve_constrained(sequence, th, rows[active])
+            violated = ~active & (rows[:, 1:] @ qdot
+                                  < rows[:, 0] - _TOLERANCE)
+            if not violated.any():
+                # Nearly dependent rows (a small obstacle among several
+                # links) are met only approximately by the damped solve:
+                # what still approaches too fast is slowed down whole.
+                scale = _within_dampers(rows, qdot)
+                value.vel[:] = scale * qdot
+                value.active = int(active.sum()) if scale > 0 else -1
+                return
+            active |= violated
+        value.vel[:] = 0.0
+        value.active = -1
+
+    def _damper_rows(self, value, th, inspector, pairs):
+        """[bound, row] per pair: row · q̇ = ḋ (mm/s), bound the damper's
+        −(d − d_s) / τ. One Jacobian per body, for all its witness points."""
+        plant = self._plant
+        plant_context = value.plant_context
+        plant.SetPositions(plant_context, th)
+        rows = np.zeros((len(pairs), NUM_JOINTS + 1))
+        normals = np.empty((len(pairs), 3))
+        points = {}  # body index -> [(pair, sign, witness point in body)]
+        for k, pair in enumerate(pairs):
+            rows[k, 0] = -(pair.distance * MM_PER_M - self._safety) * self._rate
+            normals[k] = pair.nhat_BA_W
+            # ḋ = n̂_BA · (v_Ca − v_Cb), the witness points on A and B.
+            for geometry, point, sign in ((pair.id_A, pair.p_ACa, 1.0),
+                                          (pair.id_B, pair.p_BCb, -1.0)):
+                body_index, R_BG, p_BG = self._geometry(value, inspector,
+                                                        geometry)
+                if body_index != self._world_index:
+                    points.setdefault(body_index, []).append(
+                        (k, sign, R_BG @ point + p_BG))
+        world = plant.world_frame()
+        for body_index, entries in points.items():
+            J = plant.CalcJacobianTranslationalVelocity(
+                plant_context, JacobianWrtVariable.kV,
+                plant.get_body(body_index).body_frame(),
+                np.column_stack([p for _, _, p in entries]), world, world)
+            for i, (k, sign, _) in enumerate(entries):
+                rows[k, 1:] += sign * (normals[k] @ J[3 * i:3 * i + 3])
+        rows[:, 1:] *= MM_PER_M
+        return rows
+
+    def _geometry(self, value, inspector, geometry):
+        """(body index, R_BG, p_BG) of a geometry, kept per Context."""
+        known = value.geometries.get(geometry)
+        if known is None:
+            body = self._plant.GetBodyFromFrameId(
+                inspector.GetFrameId(geometry))
+            X_BG = inspector.GetPoseInFrame(geometry)
+            known = (body.index(), X_BG.rotation().matrix(),
+                     X_BG.translation())
+            value.geometries[geometry] = known
+        return known
+
+
+def _within_dampers(rows, qdot) -> float:
+    """The largest α in [0, 1] with every damper row · (α q̇) ≥ bound where
+    the bound is ≤ 0 (a gap that may close slowly), and row · (α q̇) ≥ 0
+    where it is > 0 (a gap already under the safety distance: at least no
+    closer)."""
+    rate = rows[:, 1:] @ qdot
+    bound = np.minimum(rows[:, 0], 0.0)
+    scale = 1.0
+    for r, b in zip(rate, bound):
+        if r < b - _TOLERANCE:
+            scale = min(scale, b / r if b < 0 else 0.0)
+    return scale

@@ -1,0 +1,195 @@
+"""The collision guard: clearance kept to obstacles and within the arm,
+the motion along an obstacle continued, nothing changed far from all."""
+
+import os
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, seed, settings, strategies as st
+
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+
+from emulated_driver import AddEmulatedDriver
+from pa10drake.scenario import (
+    Box, CollisionParams, DynamicArm, JointLimits, JointVelocities,
+    KinematicArm, LoadScenario, Obstacle, Pose, Sphere)
+from pa10drake.station import MakeRmrcDiagram
+
+TABLE_TOP_MM = 100.0
+SAFETY_MM = 20.0
+UNDER_THE_TABLE = Pose(xyz_mm=[900.0, 450.0, 50.0], rpy_deg=[0.0, 0.0, 75.0])
+
+
+def run(scenario, duration, root=None):
+    diagram = MakeRmrcDiagram(scenario, log=True)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(duration)
+    context = simulator.get_context()
+    return {name: diagram.GetSubsystemByName(f"log_{name}").FindLog(
+        context).data() for name in ("th", "vel", "frame", "min_distance",
+                                     "active_constraints")}
+
+
+@pytest.mark.parametrize("arm", [KinematicArm, DynamicArm])
+def test_a_target_under_the_table_stops_the_tool_above_it_and_slides(arm):
+    scenario = LoadScenario()
+    scenario.arm = arm()
+    scenario.target.poses = [UNDER_THE_TABLE]
+    log = run(scenario, 6.0)
+    tool = log["frame"][9:]
+    print(f"{arm.__name__}: tool ends at {tool[:, -1].round(2)} mm, lowest "
+          f"{tool[2].min():.3f} mm, smallest clearance "
+          f"{log['min_distance'].min():.3f} mm")
+    # The tool (pointing down, its capsule ending at the tool point) stops
+    # the safety distance above the table top, never below ...
+    assert tool[2].min() >= TABLE_TOP_MM + SAFETY_MM - 1.0
+    assert tool[2, -1] == pytest.approx(TABLE_TOP_MM + SAFETY_MM, abs=1.0)
+    # ... and has slid over to the point above the target.
+    np.testing.assert_allclose(tool[:2, -1], UNDER_THE_TABLE.xyz_mm[:2],
+                               atol=1.0)
+    assert log["min_distance"].min() >= SAFETY_MM - 0.5
+    assert log["active_constraints"].max() >= 1
+    assert log["active_constraints"].min() >= 0  # never stopped
+
+
+def test_folding_the_wrist_stops_the_tool_at_the_safety_distance():
+    # A constant joint task turning W1 at 1 rad/s folds the tool toward the
+    # forearm (self-collision between non-adjacent bodies).
+    scenario = LoadScenario()
+    scenario.mixer.cartesian = [0.0] * 6
+    scenario.mixer.joint = [1.0] * 7
+    scenario.joint_task = JointVelocities(velocity=[0, 0, 0, 0, 0, 1.0, 0])
+    log = run(scenario, 3.0)
+    w1 = np.rad2deg(log["th"][5])
+    print(f"W1 from 60 deg stops at {w1[-1]:.1f} deg (limit 165), "
+          f"clearance {log['min_distance'][0, -1]:.3f} mm")
+    assert w1[-1] < 150.0  # held well before its limit
+    assert log["min_distance"][0, -1] == pytest.approx(SAFETY_MM, abs=0.5)
+    assert log["min_distance"].min() >= SAFETY_MM - 0.5
+
+
+def test_far_from_everything_the_guard_changes_no_bit():
+    # The default tour never comes within reach of a damper: the joint
+    # velocities are those of the diagram without the guard, to the bit.
+    guarded = run(LoadScenario(), 8.0)
+    scenario = LoadScenario()
+    scenario.collision = None
+    free = MakeRmrcDiagram(scenario, log=True)
+    simulator = Simulator(free)
+    simulator.AdvanceTo(8.0)
+    context = simulator.get_context()
+    for name in ("th", "vel"):
+        np.testing.assert_array_equal(
+            guarded[name],
+            free.GetSubsystemByName(f"log_{name}").FindLog(context).data())
+    assert guarded["active_constraints"].max() == 0
+
+
+@pytest.mark.parametrize("text, field", [
+    ("obstacles: [{shape: !Box {size_mm: [100, 0, 100]}}]",
+     r"obstacles\[0\].shape: size_mm"),
+    ("obstacles: [{shape: !Sphere {radius_mm: -1}}]",
+     r"obstacles\[0\].shape: lengths"),
+    ("obstacles: [{pose: {xyz_mm: [0, .nan, 0]}}]",
+     r"obstacles\[0\].pose: xyz_mm"),
+    ("obstacles: [{name: a}, {name: a, pose: {xyz_mm: [0, 0, 900]}}]",
+     r"obstacles\[1\].name"),
+    ("collision: {safety_distance_mm: 50, influence_distance_mm: 40}",
+     "collision: guard: influence_distance_mm"),
+])
+def test_bad_obstacles_and_guard_settings_name_the_field(text, field):
+    with pytest.raises(ValueError, match=f"^scenario: {field}"):
+        MakeRmrcDiagram(LoadScenario(text=text))
+
+
+def test_an_unknown_shape_is_refused_at_load():
+    with pytest.raises(ValueError, match="'Cone'"):
+        LoadScenario(text="obstacles: [{shape: !Cone {}}]")
+
+
+def test_the_real_arm_stops_above_the_table_too():
+    # The hardware diagram with the emulated driver: the guard works on the
+    # measured angles.
+    scenario = LoadScenario("diagrams/hardware.yaml")
+    scenario.target.poses = [UNDER_THE_TABLE]
+    scenario.meshcat = False
+    lcm = DrakeLcm("memq://")
+    diagram = MakeRmrcDiagram(scenario, lcm=lcm, log=True)
+    builder = DiagramBuilder()
+    builder.AddSystem(diagram)
+    AddEmulatedDriver(builder, lcm, scenario.initial_positions())
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(6.0)
+    context = simulator.get_context()
+    tool = diagram.GetSubsystemByName("log_frame").FindLog(context).data()[9:]
+    distance = diagram.GetSubsystemByName("log_min_distance").FindLog(
+        context).data()
+    print(f"real arm: tool ends at {tool[:, -1].round(2)} mm, smallest "
+          f"clearance {distance.min():.3f} mm")
+    assert tool[2].min() >= TABLE_TOP_MM + SAFETY_MM - 1.0
+    assert tool[2, -1] == pytest.approx(TABLE_TOP_MM + SAFETY_MM, abs=1.0)
+
+
+# Random obstacles, targets, base placements and tools, both arm modes, both
+# priorities, with and without joint limits. PA10_SOAK=N (make soak) runs N.
+SOAK = int(os.environ.get("PA10_SOAK", "0"))
+EXAMPLES = SOAK if SOAK else 12
+COUNTS = {"tried": 0, "violations": 0}
+
+obstacle = st.builds(
+    lambda kind, x, y, z, size: Obstacle(
+        name="thing", shape=Box(size_mm=[size] * 3) if kind == "box"
+        else Sphere(radius_mm=size / 2),
+        pose=Pose(xyz_mm=[x, y, z])),
+    st.sampled_from(["box", "sphere"]), st.floats(500, 1200),
+    st.floats(0, 800), st.floats(150, 700), st.floats(60, 250))
+
+
+@seed(int(os.environ.get("PA10_SOAK_SEED", "15")))
+@settings(max_examples=EXAMPLES, deadline=None, derandomize=not SOAK,
+          suppress_health_check=list(HealthCheck))
+@given(obstacles=st.lists(obstacle, min_size=1, max_size=3),
+       target=st.tuples(st.floats(600, 1150), st.floats(100, 800),
+                        st.floats(0, 600)),
+       base_yaw=st.floats(-40, 40), tool_mm=st.floats(60, 220),
+       arm=st.sampled_from([KinematicArm, DynamicArm]),
+       priority=st.sampled_from(["weighted", "strict"]),
+       limits=st.booleans())
+def test_random_worlds_never_come_closer_than_the_safety_distance(
+        obstacles, target, base_yaw, tool_mm, arm, priority, limits):
+    scenario = LoadScenario()
+    scenario.base_in_world.rpy_deg = [0.0, 0.0, base_yaw]
+    scenario.tool.xyz_mm = [0.0, 0.0, tool_mm]
+    for i, extra in enumerate(obstacles):
+        extra.name = f"thing{i}"
+    scenario.obstacles = scenario.obstacles + obstacles
+    scenario.arm = arm()
+    scenario.jinv.priority = priority
+    scenario.jinv.joint_limits = JointLimits() if limits else None
+    if priority == "strict":
+        scenario.mixer.joint = [1.0] * 7
+    scenario.target.poses = [Pose(xyz_mm=list(target),
+                                  rpy_deg=[0.0, 0.0, 75.0])]
+    diagram = MakeRmrcDiagram(scenario, log=True)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.0)
+    context = simulator.get_context()
+    guard = diagram.GetSubsystemByName("guard")
+    start = guard.GetOutputPort("min_distance").Eval(
+        guard.GetMyContextFromRoot(context))[0]
+    if start < SAFETY_MM + 5.0:
+        return  # an obstacle placed on the arm: not a start anyone makes
+    simulator.AdvanceTo(2.0)
+    distance = diagram.GetSubsystemByName("log_min_distance").FindLog(
+        context).data()
+    COUNTS["tried"] += 1
+    COUNTS["violations"] += int(distance.min() < SAFETY_MM - 0.5)
+    assert distance.min() >= SAFETY_MM - 0.5
+
+
+def test_random_worlds_counts():
+    print(f"\n  collision guard, random worlds: {COUNTS['tried']} tried, "
+          f"{COUNTS['violations']} violations")
+    assert COUNTS["tried"] >= 1 and COUNTS["violations"] == 0
