@@ -64,7 +64,9 @@ GROWTH = textwrap.dedent("""
                     reason="reads /proc/self/statm")
 def test_resident_memory_per_default_diagram():
     # A fresh process, so nothing else the suite did moves the figure.
-    count, bound_kb = (1000, 50.0) if FREES else (100, 1000.0)
+    # Drake 1.51 keeps every Python system, so there the whole default
+    # diagram stays (with its SceneGraph and collision guard: 1.26 MB).
+    count, bound_kb = (1000, 50.0) if FREES else (100, 2000.0)
     result = subprocess.run(
         [sys.executable, "-c", GROWTH, str(count)],
         capture_output=True, text=True, check=True)
