@@ -24,8 +24,6 @@ import platform
 import statistics
 import time
 
-import numpy as np
-
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsIntegrator,

@@ -13,7 +13,7 @@ from pydrake.systems.framework import DiagramBuilder
 
 from emulated_driver import AddEmulatedDriver
 from pa10drake.scenario import (
-    Box, CollisionParams, DynamicArm, JointLimits, JointVelocities,
+    Box, DynamicArm, JointLimits, JointVelocities,
     KinematicArm, LoadScenario, Obstacle, Pose, Sphere)
 from pa10drake.station import MakeRmrcDiagram
 
