@@ -153,10 +153,8 @@ def MakePa10Model(*, base_in_world: RigidTransform | None = None,
     plant discrete (the dynamic arm steps it); ``servoed`` declares its
     joint actuators PD-controlled (with placeholder gains, which the
     dynamic arm sets from the mass matrix: Drake reads them every step).
-    ``tool`` (the tool frame in the flange frame) adds the tool's collision
-    capsule (TOOL_RADIUS, flange to tool point); ``obstacles``, a sequence
-    of (name, Shape, pose in the world), are fixed to the world, drawn and
-    collided with. ``geometry=False`` registers no SceneGraph at all (a
+    ``tool`` and ``obstacles`` are as in AddPa10CollisionWorld; the
+    UNCHECKED_BODY_PAIRS are filtered out. ``geometry=False`` registers no SceneGraph at all (a
     plant only for kinematics or dynamics without contact)."""
     scene_graph = SceneGraph() if geometry else None
     plant = MultibodyPlant(time_step=time_step)
@@ -168,6 +166,22 @@ def MakePa10Model(*, base_in_world: RigidTransform | None = None,
         for name in JOINT_NAMES:
             plant.GetJointActuatorByName(f"{name}_motor").set_controller_gains(
                 PdControllerGains(p=1.0, d=1.0))
+    AddPa10CollisionWorld(plant, instance, tool=tool, obstacles=obstacles)
+    plant.Finalize()
+    if not geometry:
+        return Pa10Model(plant=plant, scene_graph=None, instance=instance)
+    FilterPa10Collisions(plant, scene_graph, instance)
+    return Pa10Model(plant=plant, scene_graph=scene_graph, instance=instance)
+
+
+def AddPa10CollisionWorld(plant: MultibodyPlant, instance: ModelInstanceIndex,
+                          *, tool: RigidTransform | None = None,
+                          obstacles=()) -> None:
+    """Registers, on an unfinalized ``plant`` holding the PA10 ``instance``,
+    the tool's collision capsule (TOOL_RADIUS, from TOOL_CLEARANCE beyond
+    the flange to the tool point of ``tool``, the tool frame in the flange
+    frame) and the ``obstacles``, a sequence of (name, Shape, pose in the
+    world), fixed to the world, drawn and collided with."""
     proximity = ProximityProperties()
     # The capsule's segment runs from ``start`` to ``end`` along the line:
     # its surface from TOOL_CLEARANCE beyond the flange to the tool point.
@@ -187,16 +201,17 @@ def MakePa10Model(*, base_in_world: RigidTransform | None = None,
                                         f"obstacle/{name}", proximity)
         plant.RegisterVisualGeometry(plant.world_body(), X_WO, shape,
                                      f"obstacle/{name}", OBSTACLE_COLOUR)
-    plant.Finalize()
-    if not geometry:
-        return Pa10Model(plant=plant, scene_graph=None, instance=instance)
+
+
+def FilterPa10Collisions(plant: MultibodyPlant, scene_graph: SceneGraph,
+                         instance: ModelInstanceIndex) -> None:
+    """Excludes the UNCHECKED_BODY_PAIRS of the PA10 ``instance`` (on the
+    finalized ``plant``) from ``scene_graph``'s collision queries."""
     filters = scene_graph.collision_filter_manager()
     for a, b in UNCHECKED_BODY_PAIRS:
         filters.Apply(CollisionFilterDeclaration().ExcludeBetween(
             *(GeometrySet(plant.GetCollisionGeometriesForBody(
                 plant.GetBodyByName(body, instance))) for body in (a, b))))
-    return Pa10Model(plant=plant, scene_graph=scene_graph, instance=instance)
-
 
 def _rotation_taking_z_to(axis) -> RotationMatrix:
     z = np.asarray(axis, dtype=float)

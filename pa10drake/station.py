@@ -127,12 +127,9 @@ def _shape(obstacle, name):
         raise ValueError(f"unknown shape {config!r}")
 
 
-def MakeModel(scenario: Scenario) -> Pa10Model:
-    """The scenario's PA10, parsed once: base at base_in_world, the tool's
-    collision capsule, the obstacles; discrete and servoed when the arm is
-    dynamic (the arm steps this very plant)."""
-    X_WB = _transform(scenario.base_in_world, "base_in_world")
-    X_FT = _transform(scenario.tool, "tool")
+def ObstacleGeometries(scenario: Scenario) -> list:
+    """The scenario's obstacles as (name, pydrake Shape, pose in the
+    world), checked, with the field named when one is wrong."""
     obstacles = []
     for i, obstacle in enumerate(scenario.obstacles):
         name = f"obstacles[{i}]"
@@ -141,6 +138,16 @@ def MakeModel(scenario: Scenario) -> Pa10Model:
                              f"names another obstacle too")
         obstacles.append((obstacle.name, _shape(obstacle, name),
                           _transform(obstacle.pose, f"{name}.pose")))
+    return obstacles
+
+
+def MakeModel(scenario: Scenario) -> Pa10Model:
+    """The scenario's PA10, parsed once: base at base_in_world, the tool's
+    collision capsule, the obstacles; discrete and servoed when the arm is
+    dynamic (the arm steps this very plant)."""
+    X_WB = _transform(scenario.base_in_world, "base_in_world")
+    X_FT = _transform(scenario.tool, "tool")
+    obstacles = ObstacleGeometries(scenario)
     dynamic = isinstance(scenario.arm, DynamicArm)
     with _scenario_field("time_step"):
         if dynamic and not scenario.time_step > 0:
