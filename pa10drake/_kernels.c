@@ -1193,6 +1193,234 @@ done:
 }
 
 /* predicate(values) -> bool, for one vector argument. */
+/* ------------------------------------------------------------------------ */
+/* Collision guard: velocity-damper rows of signed-distance pairs.            */
+
+enum {
+    CHAIN_JOINT = 27,  /* X_PF (12), axis in F (3), X_MC (12) */
+    PAIR_SIDE = 16,    /* joint (-1: none), X_CG (12), witness in G (3) */
+    PAIR_VALUES = 4 + 2 * PAIR_SIDE,
+};
+
+/* out = a ∘ b, frames of 12 values. */
+static void compose(const double *a, const double *b, double *out)
+{
+    double f[12];
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) {
+            f[3 * r + c] = a[3 * r] * b[c] + a[3 * r + 1] * b[3 + c] +
+                           a[3 * r + 2] * b[6 + c];
+        }
+        f[9 + r] = a[3 * r] * b[9] + a[3 * r + 1] * b[10] +
+                   a[3 * r + 2] * b[11] + a[9 + r];
+    }
+    memcpy(out, f, sizeof f);
+}
+
+static void transform_point(const double *X, const double *p, double *out)
+{
+    double v[3];
+    for (int r = 0; r < 3; ++r) {
+        v[r] = X[3 * r] * p[0] + X[3 * r + 1] * p[1] + X[3 * r + 2] * p[2] +
+               X[9 + r];
+    }
+    memcpy(out, v, sizeof v);
+}
+
+/* n doubles of obj's attribute name (a float64 array) into dst. */
+static int read_attribute(PyObject *obj, PyObject *name, double *dst,
+                          Py_ssize_t n)
+{
+    PyObject *value = PyObject_GetAttr(obj, name);
+    if (value == NULL) {
+        return -1;
+    }
+    Buffer b[1] = {{{0}}};
+    const double *x = vector(value, &b[0], 0, n, PyUnicode_AsUTF8AndSize(
+        name, NULL), NULL);
+    if (x != NULL) {
+        memcpy(dst, x, (size_t)n * sizeof(double));
+    }
+    release(b, 1);
+    Py_DECREF(value);
+    return x != NULL ? 0 : -1;
+}
+
+/* One side of a pair: the geometry's row from geometries (keyed by the
+ * pair's id attribute), then the witness point attribute. */
+static int read_side(PyObject *pair, PyObject *id_name, PyObject *point_name,
+                     PyObject *geometries, double *side)
+{
+    PyObject *id = PyObject_GetAttr(pair, id_name);
+    if (id == NULL) {
+        return -1;
+    }
+    PyObject *known = PyDict_GetItemWithError(geometries, id);
+    if (known == NULL) {
+        if (!PyErr_Occurred()) {
+            PyErr_SetObject(PyExc_KeyError, id);
+        }
+        Py_DECREF(id);
+        return -1;
+    }
+    Py_DECREF(id);
+    Buffer b[1] = {{{0}}};
+    const double *row = vector(known, &b[0], 0, 13, "geometry row", NULL);
+    if (row != NULL) {
+        memcpy(side, row, 13 * sizeof(double));
+    }
+    release(b, 1);
+    return row != NULL ? read_attribute(pair, point_name, side + 13, 3) : -1;
+}
+
+static PyObject *pair_names[6];
+
+/* damper_rows(chain, th, pairs, geometries, safety, rate, vel, rows_out)
+ *   -> (violated, min_distance)
+ * chain: per joint of a serial chain (n × CHAIN_JOINT): the joint's parent
+ * frame F in the previous joint's child body (the first: in the world), its
+ * unit axis in F, and the child body in the joint's child frame M. pairs:
+ * SignedDistancePair objects (distance, nhat_BA_W, id_A, p_ACa, id_B,
+ * p_BCb, in m); geometries: GeometryId -> 13 values, the joint whose child
+ * body carries the geometry (-1: none moves it) and the geometry's pose in
+ * that body. Row i of rows_out (k × (n+1)) is [−(d − safety) · rate,
+ * ∂ḋ/∂q̇] in mm/s and mm per rad: ḋ = n̂ · (v_A − v_B), a point p on the
+ * child body of joint j moving at Σ_{i ≤ j} a_i × (p − o_i) q̇_i. Returns
+ * how many rows some joint moves (|row| > 1e-6) whose rate at vel (n) is
+ * below the bound by more than 1e-9, and the smallest distance (mm). */
+static PyObject *damper_rows(PyObject *self, PyObject *const *args,
+                             Py_ssize_t nargs)
+{
+    if (check_count(nargs, 8, "damper_rows") < 0) {
+        return NULL;
+    }
+    if (pair_names[0] == NULL) {
+        const char *names[6] = {"distance", "nhat_BA_W", "id_A", "p_ACa",
+                                "id_B", "p_BCb"};
+        for (int i = 0; i < 6; ++i) {
+            pair_names[i] = PyUnicode_InternFromString(names[i]);
+            if (pair_names[i] == NULL) {
+                return NULL;
+            }
+        }
+    }
+    Buffer b[4] = {{{0}}};
+    PyObject *result = NULL;
+    Py_ssize_t chain_size = 0;
+    PyObject *geometries = args[3];
+    double safety = PyFloat_AsDouble(args[4]);
+    double rate = PyFloat_AsDouble(args[5]);
+    Py_ssize_t k = PySequence_Size(args[2]);
+    if (PyErr_Occurred()) {
+        return NULL;
+    }
+    if (!PyDict_Check(geometries)) {
+        PyErr_SetString(PyExc_TypeError, "geometries: expected a dict");
+        return NULL;
+    }
+    const double *chain = vector(args[0], &b[0], 0, -1, "chain", &chain_size);
+    Py_ssize_t n = chain_size / CHAIN_JOINT;
+    if (chain != NULL && (n < 1 || n > 16 || chain_size % CHAIN_JOINT)) {
+        PyErr_Format(PyExc_ValueError, "chain: expected n x %d values, got "
+                     "%zd", CHAIN_JOINT, chain_size);
+        chain = NULL;
+    }
+    const double *th = chain ? vector(args[1], &b[1], 0, n, "th", NULL) : NULL;
+    const double *vel = th ? vector(args[6], &b[2], 0, n, "vel", NULL) : NULL;
+    double *rows = vel ? vector(args[7], &b[3], 1, k * (n + 1), "rows_out",
+                                NULL) : NULL;
+    if (rows != NULL) {
+        double body[16][12], axis[16][3], origin[16][3];
+        double parent[12] = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};
+        for (Py_ssize_t j = 0; j < n; ++j) {
+            const double *joint = chain + j * CHAIN_JOINT;
+            const double *u = joint + 12;
+            double F[12], M[12], R[9];
+            compose(parent, joint, F);
+            /* Rodrigues: R = I + sin q K + (1 − cos q) K², K = [u]×. */
+            double s = sin(th[j]), c = 1.0 - cos(th[j]);
+            double K[9] = {0, -u[2], u[1], u[2], 0, -u[0], -u[1], u[0], 0};
+            for (int r = 0; r < 3; ++r) {
+                for (int q = 0; q < 3; ++q) {
+                    double K2 = K[3 * r] * K[q] + K[3 * r + 1] * K[3 + q] +
+                                K[3 * r + 2] * K[6 + q];
+                    R[3 * r + q] = (r == q) + s * K[3 * r + q] + c * K2;
+                }
+            }
+            for (int r = 0; r < 3; ++r) {
+                for (int q = 0; q < 3; ++q) {
+                    M[3 * r + q] = F[3 * r] * R[q] + F[3 * r + 1] * R[3 + q] +
+                                   F[3 * r + 2] * R[6 + q];
+                }
+                M[9 + r] = F[9 + r];
+                axis[j][r] = F[3 * r] * u[0] + F[3 * r + 1] * u[1] +
+                             F[3 * r + 2] * u[2];
+                origin[j][r] = F[9 + r];
+            }
+            compose(M, joint + 15, body[j]);
+            memcpy(parent, body[j], sizeof parent);
+        }
+        double nearest = INFINITY;
+        long violated = 0;
+        int failed = 0;
+        for (Py_ssize_t i = 0; i < k && !failed; ++i) {
+            PyObject *pair = PySequence_GetItem(args[2], i);
+            double values[PAIR_VALUES];
+            PyObject *distance = pair ? PyObject_GetAttr(pair, pair_names[0])
+                                      : NULL;
+            values[0] = distance ? PyFloat_AsDouble(distance) : -1.0;
+            Py_XDECREF(distance);
+            failed = distance == NULL || PyErr_Occurred() ||
+                read_attribute(pair, pair_names[1], values + 1, 3) < 0 ||
+                read_side(pair, pair_names[2], pair_names[3], geometries,
+                          values + 4) < 0 ||
+                read_side(pair, pair_names[4], pair_names[5], geometries,
+                          values + 4 + PAIR_SIDE) < 0;
+            Py_XDECREF(pair);
+            if (failed) {
+                break;
+            }
+            double *row = rows + i * (n + 1);
+            memset(row, 0, (size_t)(n + 1) * sizeof(double));
+            double d = values[0] * 1000.0;
+            nearest = fmin(nearest, d);
+            row[0] = -(d - safety) * rate;
+            for (int side = 0; side < 2; ++side) {
+                const double *g = values + 4 + side * PAIR_SIDE;
+                Py_ssize_t last = (Py_ssize_t)g[0];
+                if (last < 0 || last >= n) {
+                    continue;
+                }
+                double sign = side == 0 ? 1000.0 : -1000.0;
+                double p[3];
+                transform_point(g + 1, g + 13, p);
+                transform_point(body[last], p, p);
+                const double *nh = values + 1;
+                for (Py_ssize_t j = 0; j <= last; ++j) {
+                    /* n̂ · (a × r) */
+                    double r0 = p[0] - origin[j][0], r1 = p[1] - origin[j][1],
+                           r2 = p[2] - origin[j][2];
+                    const double *a = axis[j];
+                    row[1 + j] += sign * (nh[0] * (a[1] * r2 - a[2] * r1) +
+                                          nh[1] * (a[2] * r0 - a[0] * r2) +
+                                          nh[2] * (a[0] * r1 - a[1] * r0));
+                }
+            }
+            double largest = 0.0, rate_now = 0.0;
+            for (Py_ssize_t j = 0; j < n; ++j) {
+                largest = fmax(largest, fabs(row[1 + j]));
+                rate_now += row[1 + j] * vel[j];
+            }
+            violated += largest > 1e-6 && rate_now < row[0] - 1e-9;
+        }
+        if (!failed) {
+            result = Py_BuildValue("(ld)", violated, nearest);
+        }
+    }
+    release(b, 4);
+    return result;
+}
+
 static PyObject *test_values(PyObject *const *args, Py_ssize_t nargs,
                              const char *name,
                              int (*predicate)(const double *, Py_ssize_t))
@@ -1243,6 +1471,10 @@ static PyMethodDef methods[] = {
      "jinv_solve(table, row_scale, inverse_limits, inverse_threshold_sq, "
      "max_damping_sq, primary_rows, qdot_out, spectrum_out, th, "
      "position_limits, limit_time_constant) -> (scale, count, clamped)"},
+    {"damper_rows", (PyCFunction)(void (*)(void))damper_rows, METH_FASTCALL,
+     "damper_rows(chain, th, pairs, geometries, safety, rate, vel, "
+     "rows_out) -> "
+     "(violated, min_distance)"},
     {NULL, NULL, 0, NULL},
 };
 

@@ -8,12 +8,15 @@ import numpy as np
 import pytest
 
 from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.math import RollPitchYaw, RotationMatrix
+from pydrake.geometry import Box
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
+from pydrake.multibody.tree import JacobianWrtVariable
 
 from pa10drake import _kernels
 from pa10drake.pa10 import ACCELERATION_LIMITS, POSITION_LIMITS, \
-    VELOCITY_LIMITS, stopping_speed
-from pa10drake.systems import JacobianInverse
+    VELOCITY_LIMITS, MakePa10Model, stopping_speed
+from pa10drake.systems import CollisionGuard, JacobianInverse
+from pa10drake.systems.collision_guard import _GuardValue
 from pa10drake.systems.jacobian_inverse import default_row_scale
 
 THRESHOLD, MAX_DAMPING = 20.0, 20.0
@@ -250,6 +253,77 @@ def test_integrate_joints_matches_numpy(accelerated):
         np.testing.assert_allclose(v_next, expected_v, rtol=1e-9, atol=1e-9)
 
 
+# ---------------------------------------------------------------- guard --
+
+def drake_damper_rows(plant, plant_context, inspector, pairs, safety, rate):
+    """[bound, ∂ḋ/∂q̇] per pair from Drake's translational Jacobians of the
+    witness points (mm/s, mm per rad)."""
+    rows = []
+    world = plant.world_frame()
+    for pair in pairs:
+        row = np.zeros(plant.num_velocities())
+        for geometry, point, sign in ((pair.id_A, pair.p_ACa, 1.0),
+                                      (pair.id_B, pair.p_BCb, -1.0)):
+            body = plant.GetBodyFromFrameId(inspector.GetFrameId(geometry))
+            p_BC = inspector.GetPoseInFrame(geometry) @ point
+            J = plant.CalcJacobianTranslationalVelocity(
+                plant_context, JacobianWrtVariable.kV, body.body_frame(),
+                p_BC, world, world)
+            row += sign * (pair.nhat_BA_W @ J)
+        rows.append(np.r_[-(pair.distance * 1000 - safety) * rate,
+                          1000 * row])
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_damper_rows_match_drakes_jacobians(seed):
+    """The guard's rows for a moved base, a tool and obstacles at random
+    postures: the kernel's serial-chain kinematics against Drake's
+    Jacobians of every witness point, and its count of violated dampers
+    against the rows' own rates."""
+    rng = np.random.default_rng(seed)
+    base = RigidTransform(RollPitchYaw(rng.uniform(-0.5, 0.5, 3)),
+                          rng.uniform(-0.3, 0.3, 3))
+    tool = RigidTransform(RollPitchYaw(rng.uniform(-1, 1, 3)),
+                          [0.0, 0.0, rng.uniform(0.06, 0.2)])
+    obstacles = [(f"box{i}", Box(*rng.uniform(0.05, 0.4, 3)),
+                  base @ RigidTransform(rng.uniform(-0.8, 0.8, 3)))
+                 for i in range(4)]
+    model = MakePa10Model(base_in_world=base, tool=tool, obstacles=obstacles)
+    plant, scene_graph = model.plant, model.scene_graph
+    guard = CollisionGuard(plant, JacobianInverse(), safety_distance=20.0,
+                           influence_distance=150.0)
+    plant_context = plant.CreateDefaultContext()
+    graph_context = scene_graph.CreateDefaultContext()
+    value = _GuardValue()
+    compared = 0
+    for _ in range(25):
+        q = rng.uniform(-0.9, 0.9, 7) * POSITION_LIMITS
+        plant.SetPositions(plant_context, q)
+        scene_graph.get_source_pose_port(plant.get_source_id()).FixValue(
+            graph_context, plant.get_geometry_pose_output_port().Eval(
+                plant_context))
+        query = scene_graph.get_query_output_port().Eval(graph_context)
+        pairs = query.ComputeSignedDistancePairwiseClosestPoints(0.15)
+        if not value.geometries:
+            guard._learn_geometries(value, query.inspector())
+        expected = drake_damper_rows(plant, plant_context, query.inspector(),
+                                     pairs, 20.0, 10.0)
+        rows = np.empty((len(pairs), 8))
+        vel = rng.uniform(-1, 1, 7)
+        violated, nearest = _kernels.damper_rows(
+            guard._chain, q, pairs, value.geometries, 20.0, 10.0, vel, rows)
+        np.testing.assert_allclose(rows, expected.reshape(rows.shape),
+                                   rtol=1e-9, atol=1e-9)
+        movable = np.abs(rows[:, 1:]).max(axis=1, initial=0) > 1e-6
+        assert violated == np.sum(
+            movable & (rows[:, 1:] @ vel < rows[:, 0] - 1e-9))
+        assert nearest == min([1000 * p.distance for p in pairs],
+                              default=np.inf)
+        compared += len(pairs)
+    assert compared > 20
+
+
 # ------------------------------------------------------------- refusals --
 
 def test_kernels_refuse_wrong_buffers_by_name():
@@ -284,3 +358,9 @@ def test_kernels_refuse_wrong_buffers_by_name():
                             13, np.empty(0), None, None, None, 1.0)
     with pytest.raises(TypeError, match="takes 5 arguments"):
         _kernels.frame_control(frame, frame)
+    with pytest.raises(ValueError, match="chain: expected n x 27 values"):
+        _kernels.damper_rows(np.zeros(26), np.zeros(1), [], {}, 20.0, 10.0,
+                             np.zeros(1), np.empty(0))
+    with pytest.raises(TypeError, match="geometries: expected a dict"):
+        _kernels.damper_rows(np.zeros(27), np.zeros(1), [], [], 20.0, 10.0,
+                             np.zeros(1), np.empty(0))

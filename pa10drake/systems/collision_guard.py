@@ -4,13 +4,13 @@ itself."""
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.geometry import QueryObject
-from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.geometry import QueryObject, Role
 from pydrake.systems.framework import LeafSystem
 
+from pa10drake import _kernels
 from pa10drake.frames import MM_PER_M
-from pa10drake.pa10 import NUM_JOINTS
-from pa10drake.systems.cache import PlantContextAllocator, WeakValueProducer
+from pa10drake.pa10 import JOINT_NAMES, NUM_JOINTS
+from pa10drake.systems.cache import WeakValueProducer
 
 DEFAULT_SAFETY_DISTANCE_MM = 20.0
 DEFAULT_INFLUENCE_DISTANCE_MM = 100.0
@@ -24,11 +24,10 @@ _IMMOVABLE = 1e-6  # mm/rad: a distance no joint changes
 
 
 class _GuardValue:
-    """Per-Context scratch: the plant Context and the latest results."""
+    """Per-Context scratch: the geometries seen and the latest results."""
 
-    def __init__(self, plant_context):
-        self.plant_context = plant_context
-        self.geometries = {}  # GeometryId -> (body index, R_BG, p_BG)
+    def __init__(self):
+        self.geometries = {}  # see CollisionGuard._learn_geometries
         self.vel = np.zeros(NUM_JOINTS)
         self.min_distance = 0.0
         self.active = 0
@@ -95,7 +94,7 @@ class CollisionGuard(LeafSystem):
         self._safety = float(safety_distance)
         self._influence = float(influence_distance)
         self._rate = 1.0 / float(time_constant)
-        self._world_index = plant.world_body().index()
+        self._chain, self._carriers = _serial_chain(plant)
         self._vel = self.DeclareVectorInputPort("vel", NUM_JOINTS)
         self._y_jacob = self.DeclareVectorInputPort(
             "y_jacob", jinv.GetInputPort("y_jacob").size())
@@ -108,7 +107,7 @@ class CollisionGuard(LeafSystem):
         self._guard_index = self.DeclareCacheEntry(
             description="guarded velocities",
             value_producer=WeakValueProducer(
-                PlantContextAllocator(plant, _GuardValue), self._calc_guard),
+                lambda: AbstractValue.Make(_GuardValue()), self._calc_guard),
             prerequisites_of_calc=inputs).cache_index()
         ticket = {self.cache_entry_ticket(self._guard_index)}
         self.DeclareVectorOutputPort("vel", NUM_JOINTS, self._calc_vel,
@@ -137,26 +136,29 @@ class CollisionGuard(LeafSystem):
     def _calc_guard(self, context, abstract_value):
         value = abstract_value.get_mutable_value()
         vel = self._vel.Eval(context)
-        th = self._th.Eval(context)
         query = self._query.Eval(context)
         pairs = query.ComputeSignedDistancePairwiseClosestPoints(
             self._influence / MM_PER_M)
-        value.min_distance = min(
-            [pair.distance * MM_PER_M for pair in pairs] + [self._influence])
         if not pairs:
+            value.vel[:] = vel
+            value.min_distance = self._influence
+            value.active = 0
+            return
+        th = self._th.Eval(context)
+        if not value.geometries:
+            self._learn_geometries(value, query.inspector())
+        rows = np.empty((len(pairs), NUM_JOINTS + 1))
+        violated, value.min_distance = _kernels.damper_rows(
+            self._chain, th, pairs, value.geometries, self._safety,
+            self._rate, vel, rows)
+        if not violated:
             value.vel[:] = vel
             value.active = 0
             return
-        rows = self._damper_rows(value, th, query.inspector(), pairs)
         # A pair no joint can move (a link that only turns about a vertical
         # axis above a table) constrains nothing.
         rows = rows[np.abs(rows[:, 1:]).max(axis=1) > _IMMOVABLE]
-        violated = rows[:, 1:] @ vel < rows[:, 0] - _TOLERANCE
-        if not violated.any():
-            value.vel[:] = vel
-            value.active = 0
-            return
-        active = violated.copy()
+        active = rows[:, 1:] @ vel < rows[:, 0] - _TOLERANCE
         sequence = self._y_jacob.Eval(context)
         while active.sum() <= MAX_ACTIVE_CONSTRAINTS:
             qdot = self._jinv.solve_constrained(sequence, th, rows[active])
@@ -174,48 +176,22 @@ class CollisionGuard(LeafSystem):
         value.vel[:] = 0.0
         value.active = -1
 
-    def _damper_rows(self, value, th, inspector, pairs):
-        """[bound, row] per pair: row · q̇ = ḋ (mm/s), bound the damper's
-        −(d − d_s) / τ. One Jacobian per body, for all its witness points."""
-        plant = self._plant
-        plant_context = value.plant_context
-        plant.SetPositions(plant_context, th)
-        rows = np.zeros((len(pairs), NUM_JOINTS + 1))
-        normals = np.empty((len(pairs), 3))
-        points = {}  # body index -> [(pair, sign, witness point in body)]
-        for k, pair in enumerate(pairs):
-            rows[k, 0] = -(pair.distance * MM_PER_M - self._safety) * self._rate
-            normals[k] = pair.nhat_BA_W
-            # ḋ = n̂_BA · (v_Ca − v_Cb), the witness points on A and B.
-            for geometry, point, sign in ((pair.id_A, pair.p_ACa, 1.0),
-                                          (pair.id_B, pair.p_BCb, -1.0)):
-                body_index, R_BG, p_BG = self._geometry(value, inspector,
-                                                        geometry)
-                if body_index != self._world_index:
-                    points.setdefault(body_index, []).append(
-                        (k, sign, R_BG @ point + p_BG))
-        world = plant.world_frame()
-        for body_index, entries in points.items():
-            J = plant.CalcJacobianTranslationalVelocity(
-                plant_context, JacobianWrtVariable.kV,
-                plant.get_body(body_index).body_frame(),
-                np.column_stack([p for _, _, p in entries]), world, world)
-            for i, (k, sign, _) in enumerate(entries):
-                rows[k, 1:] += sign * (normals[k] @ J[3 * i:3 * i + 3])
-        rows[:, 1:] *= MM_PER_M
-        return rows
-
-    def _geometry(self, value, inspector, geometry):
-        """(body index, R_BG, p_BG) of a geometry, kept per Context."""
-        known = value.geometries.get(geometry)
-        if known is None:
+    def _learn_geometries(self, value, inspector):
+        """Per proximity geometry, what damper_rows reads of it: the last
+        joint that moves it (−1: none) and its pose X_CG (12) in that
+        joint's child body C."""
+        for geometry in inspector.GetAllGeometryIds(Role.kProximity):
             body = self._plant.GetBodyFromFrameId(
                 inspector.GetFrameId(geometry))
-            X_BG = inspector.GetPoseInFrame(geometry)
-            known = (body.index(), X_BG.rotation().matrix(),
-                     X_BG.translation())
+            carrier = self._carriers.get(body.index())
+            if carrier is None:
+                known = np.zeros(13)
+                known[0] = -1.0
+            else:
+                joint, X_CB = carrier
+                known = np.r_[joint, _frame(
+                    X_CB @ inspector.GetPoseInFrame(geometry))]
             value.geometries[geometry] = known
-        return known
 
 
 def _within_dampers(rows, qdot) -> float:
@@ -230,3 +206,40 @@ def _within_dampers(rows, qdot) -> float:
         if r < b - _TOLERANCE:
             scale = min(scale, b / r if b < 0 else 0.0)
     return scale
+
+
+def _frame(X) -> np.ndarray:
+    """A RigidTransform as the kernels' 12 values (R row-major, then p)."""
+    M = X.GetAsMatrix34()
+    return np.r_[M[:, :3].ravel(), M[:, 3]]
+
+
+def _serial_chain(plant):
+    """The PA10's joints as damper_rows reads them, and per body the joints
+    move: body index -> (its last joint, its pose in that joint's child
+    body). Joint j's parent frame is in joint j−1's child body (the first
+    one's, in the world: the base is welded)."""
+    context = plant.CreateDefaultContext()
+    chain = []
+    carriers = {}
+    children = []
+    for column, name in enumerate(JOINT_NAMES):
+        joint = plant.GetJointByName(name)
+        if joint.velocity_start() != column:
+            raise ValueError(f"guard: joint {name} must be velocity "
+                             f"{column} of the plant")
+        X_PF = joint.frame_on_parent().GetFixedPoseInBodyFrame()
+        if column == 0:
+            X_PF = joint.parent_body().EvalPoseInWorld(context) @ X_PF
+        elif joint.parent_body().index() != children[-1].index():
+            raise ValueError(f"guard: joint {name} must follow "
+                             f"{JOINT_NAMES[column - 1]} in a serial chain")
+        X_MC = joint.frame_on_child().GetFixedPoseInBodyFrame().inverse()
+        chain.append(np.r_[_frame(X_PF), joint.revolute_axis(), _frame(X_MC)])
+        children.append(joint.child_body())
+        # At the default positions: the bodies welded to this child body.
+        X_WC = joint.child_body().EvalPoseInWorld(context)
+        for body in plant.GetBodiesKinematicallyAffectedBy([joint.index()]):
+            X_WB = plant.get_body(body).EvalPoseInWorld(context)
+            carriers[body] = (column, X_WC.InvertAndCompose(X_WB))
+    return np.concatenate(chain), carriers
