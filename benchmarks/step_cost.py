@@ -13,10 +13,17 @@ step of:
       one of them a 1 ms discrete update (the shape of the figure with no
       arithmetic);
 
+  (d) the figure with the collision guard, in a world of a table under the
+      base and three boxes beside the path (drake_collision_diffik's
+      GUARD_OBSTACLES; within the guard's influence distance all along: the
+      table and two pairs of links);
+  (e) Drake's DifferentialInverseKinematicsSystem with its
+      CollisionConstraint on the same geometry, start and target
+      (drake_collision_diffik.py: one QP per step, in C++);
+
 then the same figure with the dynamic arm, with the Meshcat display on and
-with jinv keeping to the joint limits, and (d) the figure with the
-collision guard (a table and three boxes), and prints the table and the
-ratios a/b, a/c, d/a and d/b.
+with jinv keeping to the joint limits, and prints the table and the ratios
+a/b, a/c, d/a and d/e.
 """
 
 import argparse
@@ -29,30 +36,19 @@ from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsIntegrator,
     DifferentialInverseKinematicsParameters)
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantValueSource
 
 from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, POSITION_LIMITS, VELOCITY_LIMITS, MakePa10Plant)
 from pa10drake.scenario import (
-    Box, DynamicArm, JointLimits, KinematicArm, LoadScenario, Obstacle, Pose)
+    DynamicArm, JointLimits, KinematicArm, LoadScenario, Pose)
 from pa10drake.station import MakeRmrcDiagram
 
+from drake_collision_diffik import (
+    GUARD_OBSTACLES, MakeDrakeCollisionDiffIk, silenced_solver_output)
+
 STEP = 1e-3
-
-
-# The guarded figure's world: a table under the base (top at the mounting
-# surface) and three boxes beside the path, none of them touched.
-GUARD_OBSTACLES = [
-    Obstacle(name="table", shape=Box(size_mm=[1600.0, 1400.0, 50.0]),
-             pose=Pose(xyz_mm=[300.0, 100.0, -25.0])),
-    Obstacle(name="box1", shape=Box(size_mm=[200.0, 200.0, 200.0]),
-             pose=Pose(xyz_mm=[900.0, -400.0, 300.0])),
-    Obstacle(name="box2", shape=Box(size_mm=[150.0, 300.0, 150.0]),
-             pose=Pose(xyz_mm=[-500.0, 300.0, 400.0])),
-    Obstacle(name="box3", shape=Box(size_mm=[200.0, 100.0, 400.0]),
-             pose=Pose(xyz_mm=[300.0, 700.0, 300.0])),
-]
 
 
 def figure_scenario(kind="kinematic", guard=False):
@@ -163,6 +159,8 @@ def main():
     guarded = make_figure(guard=True)
     floor = make_floor()
     diff_ik, diff_ik_context = make_drake_diff_ik()
+    collision_diff_ik, collision_diff_ik_context = MakeDrakeCollisionDiffIk(
+        figure_scenario(guard=True), step=STEP)
     cases = {
         "(a) figure, kinematic arm": lambda: per_step_us(figure, args.steps),
         "(b) Drake DiffIK integrator": lambda: per_step_us(
@@ -170,6 +168,8 @@ def main():
         "(c) floor: 9 Python systems": lambda: per_step_us(floor, args.steps),
         "(d) figure + collision guard": lambda: per_step_us(
             guarded, args.steps),
+        "(e) Drake DiffIK + collision": lambda: per_step_us(
+            collision_diff_ik, args.steps, collision_diff_ik_context),
     }
     if not args.no_extras:
         from pydrake.geometry import Meshcat
@@ -182,11 +182,12 @@ def main():
         cases["figure, kinematic + joint limits"] = lambda: per_step_us(
             limited, args.steps)
     samples = {name: [] for name in cases}
-    for name, run in cases.items():  # warm-up
-        run()
-    for _ in range(args.runs):
-        for name, run in cases.items():
-            samples[name].append(run())
+    with silenced_solver_output():  # OSQP prints on every solve
+        for name, run in cases.items():  # warm-up
+            run()
+        for _ in range(args.runs):
+            for name, run in cases.items():
+                samples[name].append(run())
     median = {name: statistics.median(v) for name, v in samples.items()}
     print(f"machine: {platform.processor() or platform.machine()}, "
           f"{platform.python_implementation()} {platform.python_version()}; "
@@ -201,8 +202,10 @@ def main():
     print(f"ratio a/b (figure / Drake DiffIK): {a / b:.2f}")
     print(f"ratio a/c (figure / framework floor): {a / c:.2f}")
     d = median["(d) figure + collision guard"]
-    print(f"ratio d/a (guarded / unguarded figure): {d / a:.2f}; "
-          f"d/b (guarded figure / Drake DiffIK): {d / b:.2f}")
+    e = median["(e) Drake DiffIK + collision"]
+    print(f"ratio d/a (guarded / unguarded figure): {d / a:.2f}")
+    print(f"ratio d/e (guarded figure / Drake DiffIK + collision): "
+          f"{d / e:.2f}")
 
 
 if __name__ == "__main__":

@@ -1270,7 +1270,11 @@ static int read_side(PyObject *pair, PyObject *id_name, PyObject *point_name,
         memcpy(side, row, 13 * sizeof(double));
     }
     release(b, 1);
-    return row != NULL ? read_attribute(pair, point_name, side + 13, 3) : -1;
+    if (row == NULL) {
+        return -1;
+    }
+    /* A side no joint moves adds nothing: its witness point is not read. */
+    return side[0] < 0 ? 0 : read_attribute(pair, point_name, side + 13, 3);
 }
 
 static PyObject *pair_names[6];
