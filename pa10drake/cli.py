@@ -294,7 +294,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="LCM URL (default: the scenario's; ttl=0)")
     hw.set_defaults(run=_hw, record=None, plot=None, rate=None)
 
-    driver = commands.add_parser(
+    commands.add_parser(
         "driver", add_help=False,
         help="run the PA10 driver process (`pa10drake driver --help`)",
         description="The PA10 driver: the 1 kHz loop and all safety.")

@@ -14,7 +14,7 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
 from browser import arm_blue_pixels, chromium, screenshot, screenshot_until
-from pa10drake.pa10 import JOINT_NAMES, VELOCITY_LIMITS
+from pa10drake.pa10 import JOINT_NAMES
 from pa10drake.scenario import LoadScenario
 from pa10drake.frames import frame_from_transform
 from pa10drake.station import MakeRmrcDiagram, StartHandFrame

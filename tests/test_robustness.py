@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, seed, settings, strategies as st
 
 from pydrake.systems.analysis import Simulator
 
-from pa10drake.frames import compose_frames, frame_from_transform, pack_sequence
+from pa10drake.frames import compose_frames, frame_from_transform
 from pa10drake.pa10 import POSITION_LIMITS, VELOCITY_LIMITS
 from pa10drake.scenario import (
     DynamicArm, JointLimits, KinematicArm, LoadScenario, Pose, Posture)

@@ -1,7 +1,5 @@
 """Inside pa10vel: the driver's status → joint angles, limits, readiness."""
 
-import numpy as np
-
 from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import LeafSystem
 
 from pa10drake import _kernels
 from pa10drake.pa10 import NUM_JOINTS, VELOCITY_LIMITS
