@@ -1,6 +1,7 @@
 """The PA10 model file and pa10.py against the vendor data and a DH model."""
 
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -81,10 +82,16 @@ def test_plant_matches_dh_table_at_random_poses():
 
 
 def test_model_loads_from_an_installed_wheel(tmp_path):
+    # Built from a copy: pip builds in the source tree, and the checkout may
+    # be in use by another run (CI tests two Pythons at once).
+    source = tmp_path / "source"
+    shutil.copytree(REPO, source, ignore=shutil.ignore_patterns(
+        ".git", ".venv*", "build", "*.egg-info", "*.so", "__pycache__",
+        ".hypothesis", ".pytest_cache", "out"))
     wheel_dir = tmp_path / "wheel"
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet",
-         "-w", str(wheel_dir), str(REPO)],
+         "-w", str(wheel_dir), str(source)],
         check=True)
     (wheel,) = wheel_dir.glob("pa10drake-*.whl")
     site = tmp_path / "site"
