@@ -67,7 +67,28 @@ logged status changes ("stuck", "no solution"). The summary line counts
 cases reached and failures for each solver; two targets (E1 145°, 3 m) are
 unreachable by design, so "not reached" is the expected outcome there.
 
-Runs in about a minute on two cores (budgets scale with --budget-scale).
+Then the obstacle cases (skipped with --no-obstacles), in the default
+scenario's world (its base, 150 mm tool and table, the collision guard at
+20 mm, influence 100 mm), each a target for the tool point at the start
+orientation: under the table top (straight below the start, and 300 mm
+aside), behind a wall (a 300 × 40 × 400 mm box across the straight path)
+and beside the shoulder (the forearm folds toward the upper arm). Through
+
+  pa10drake: the default figure with its collision guard (AddRmrc,
+      kinematic arm, waypoint with dwell 0), and
+  Drake DiffIK + collision: DifferentialInverseKinematicsSystem with its
+      CollisionConstraint on the same geometry (drake_collision_diffik.py),
+      its target held on desired_cartesian_poses;
+
+both judged on the same model (the Drake diagram's tool frame and
+collision checker, every 1 ms step): t reach (tool point within 1 mm of
+the goal: the target, or under the table the point 20 mm above the top),
+final error to the goal, the smallest clearance among all checked pairs
+along the way, a stall (at rest, under 0.1 mm/s for 0.2 s, short of the
+goal; where), and Drake's "QP failed" count.
+
+Runs in about four minutes on two cores (budgets scale with
+--budget-scale; the obstacle cases run 10 s each).
 """
 
 import argparse
@@ -80,7 +101,7 @@ import time
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.common.eigen_geometry import AngleAxis
 from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsIntegrator,
@@ -95,8 +116,13 @@ from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, JOINT_NAMES, POSITION_LIMITS, VELOCITY_LIMITS,
     MakePa10Plant)
 from pa10drake.scenario import (
-    JointLimits, KinematicArm, LoadScenario, Pose, Waypoints)
-from pa10drake.station import AddRmrc
+    Box, CollisionParams, JointLimits, KinematicArm, LoadScenario, Obstacle,
+    Pose, Waypoints)
+from pa10drake.station import AddRmrc, StartHandFrame
+
+from drake_collision_diffik import (
+    MakeDrakeCollisionDiffIk, clearance_mm, positions, silenced_solver_output,
+    tool_pose)
 
 STEP = 1e-3
 K_PV, V_M, K_PR, TOLERANCE = 1.0, 200.0, 200.0, 1.0
@@ -445,6 +471,115 @@ def status_summary(messages):
     return "; ".join(parts) or "—"
 
 
+# ---------------------------------------------------------------- obstacles
+
+@dataclasses.dataclass
+class ObstacleCase:
+    """A target for the tool point (world, mm; the start orientation) in
+    the default scenario's world (its base, tool and table) plus
+    ``obstacles``; ``goal_mm`` is where the tool point can end: the target
+    itself, or its reachable stand-in (above the table top at the safety
+    distance)."""
+    name: str
+    target_mm: list
+    goal_mm: list
+    obstacles: list = dataclasses.field(default_factory=list)
+    budget: float = 10.0
+
+
+def obstacle_suite() -> list[ObstacleCase]:
+    # The default start: the tool point at (955, 520, 337) mm, pointing
+    # down; the table top at z = 100 mm, the base at (400, 200, 100).
+    wall = Obstacle(name="wall", shape=Box(size_mm=[300.0, 40.0, 400.0]),
+                    pose=Pose(xyz_mm=[955.0, 330.0, 300.0]))
+    return [
+        ObstacleCase("under the table top", [955.0, 520.0, 0.0],
+                     [955.0, 520.0, 120.0]),
+        ObstacleCase("under the table, 300 mm aside", [955.0, 220.0, 0.0],
+                     [955.0, 220.0, 120.0]),
+        ObstacleCase("behind a wall", [955.0, 150.0, 337.0],
+                     [955.0, 150.0, 337.0], obstacles=[wall]),
+        ObstacleCase("beside the shoulder", [620.0, 330.0, 450.0],
+                     [620.0, 330.0, 450.0]),
+    ]
+
+
+def obstacle_scenario(case: ObstacleCase):
+    """The default scenario (base, tool, table, collision guard) with the
+    case's obstacles and target, kinematic arm, no display."""
+    scenario = LoadScenario()
+    scenario.obstacles = scenario.obstacles + case.obstacles
+    scenario.arm = KinematicArm()
+    scenario.meshcat = False
+    rpy = RollPitchYaw(StartHandFrame(scenario).rotation()).vector()
+    scenario.target = Waypoints(poses=[Pose(
+        xyz_mm=list(case.target_mm), rpy_deg=list(np.rad2deg(rpy)))],
+        dwell_time=0.0)
+    return scenario
+
+
+def joint_path(diagram, context, read_q, budget):
+    """q at every 1 ms step of a run of ``budget`` seconds (N×7)."""
+    simulator = Simulator(diagram, context)
+    path = [read_q()]
+    for k in range(1, round(budget / STEP) + 1):
+        simulator.AdvanceTo(k * STEP)
+        path.append(read_q())
+    return np.array(path)
+
+
+def run_guarded(case: ObstacleCase):
+    scenario = obstacle_scenario(case)
+    builder = DiagramBuilder()
+    s = AddRmrc(builder, scenario)
+    diagram = builder.Build()
+    context = diagram.CreateDefaultContext()
+    th = s.arm.GetOutputPort("th")
+    arm_context = s.arm.GetMyContextFromRoot(context)
+    return joint_path(diagram, context, lambda: th.Eval(arm_context).copy(),
+                      case.budget), 0
+
+
+def run_drake_collision(case: ObstacleCase):
+    diagram, make_context = MakeDrakeCollisionDiffIk(
+        obstacle_scenario(case), step=STEP)
+    context = make_context()
+    counter = _DrakeLogCounter()
+    drake_logger = logging.getLogger("drake")
+    drake_logger.addHandler(counter)
+    propagate, drake_logger.propagate = drake_logger.propagate, False
+    try:
+        with silenced_solver_output():
+            path = joint_path(diagram, context,
+                              lambda: positions(diagram, context),
+                              case.budget)
+    finally:
+        drake_logger.removeHandler(counter)
+        drake_logger.propagate = propagate
+    return path, sum("QP failed" in m for m in counter.messages)
+
+
+def obstacle_metrics(case: ObstacleCase, path, qp_failures, judge):
+    """Time to reach the goal (tool point within REACH_MM), the final
+    error, the smallest clearance of the whole path, and where it came to
+    rest short of the goal (a stall), all measured on ``judge`` (one of
+    Drake's collision DiffIK diagrams of the case: its tool frame and its
+    collision checker, the same for both solvers)."""
+    tool = np.array([tool_pose(judge, q).translation() * 1000.0
+                     for q in path])
+    clearance = min(clearance_mm(judge, q) for q in path)
+    error = np.linalg.norm(tool - np.asarray(case.goal_mm), axis=1)
+    reached = np.flatnonzero(error <= REACH_MM)
+    speed = np.linalg.norm(np.diff(tool, axis=0), axis=1) / STEP
+    # At rest: slower than 0.1 mm/s over the last 0.2 s and beyond the goal.
+    rest = round(0.2 / STEP)
+    stalled = bool(error[-1] > REACH_MM and speed[-rest:].max() < 0.1)
+    return {"t_reach": STEP * reached[0] if reached.size else None,
+            "final_mm": error[-1], "clearance": clearance,
+            "stalled": stalled, "qp_failures": qp_failures,
+            "end_mm": tool[-1]}
+
+
 # ------------------------------------------------------------------ report
 
 def fmt_time(x):
@@ -459,6 +594,36 @@ def table(header, rows):
     return "\n".join(lines)
 
 
+def report_obstacles(ours):
+    """The obstacle cases through the guarded figure and Drake's collision
+    DiffIK, as a table."""
+    safety = CollisionParams().safety_distance_mm
+    solvers = {ours: run_guarded, "Drake DiffIK + collision":
+               run_drake_collision}
+    rows = []
+    for case in obstacle_suite():
+        judge, _ = MakeDrakeCollisionDiffIk(obstacle_scenario(case))
+        m, n = (obstacle_metrics(case, *run(case), judge)
+                for run in solvers.values())
+
+        def stall(r):
+            return ("yes, at ({:.0f}, {:.0f}, {:.0f})".format(*r["end_mm"])
+                    if r["stalled"] else "no")
+        rows.append([case.name, fmt_time(m["t_reach"]), fmt_time(n["t_reach"]),
+                     f"{m['final_mm']:.1f}", f"{n['final_mm']:.1f}",
+                     f"{m['clearance']:.2f}", f"{n['clearance']:.2f}",
+                     stall(m), stall(n), str(n["qp_failures"])])
+    a, b = solvers
+    print(f"Obstacles (the default scenario's base, tool and table, guard "
+          f"{safety:g} mm; goal: the target or, under the table, the point "
+          f"{safety:g} mm above the top; {obstacle_suite()[0].budget:g} s)\n")
+    print(table(["case", f"t reach {a}", f"t reach {b}",
+                 f"final err mm {a}", f"final err mm {b}",
+                 f"min clearance mm {a}", f"min clearance mm {b}",
+                 f"stalled {a}", f"stalled {b}", "Drake QP failures"], rows))
+    print()
+
+
 def main():
     parser = argparse.ArgumentParser(
         description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
@@ -469,6 +634,8 @@ def main():
     parser.add_argument("--joint-limits", action="store_true",
                         help="run pa10drake with jinv keeping to the joint "
                              "limits (jinv: {joint_limits: true})")
+    parser.add_argument("--no-obstacles", action="store_true",
+                        help="skip the obstacle cases")
     args = parser.parse_args()
 
     cases = [c for c in suite() if not args.only or args.only in c.name]
@@ -525,6 +692,8 @@ def main():
                      status_summary(n["messages"])])
     print(table(header, rows))
     print()
+    if not args.no_obstacles:
+        report_obstacles(ours)
     by_design = sum(not c.reachable for c, _ in results)
     for name in solvers:
         reached = sum(r[name]["t_reach"] is not None for _, r in results)
