@@ -1280,7 +1280,7 @@ static int read_side(PyObject *pair, PyObject *id_name, PyObject *point_name,
 static PyObject *pair_names[6];
 
 /* damper_rows(chain, th, pairs, geometries, safety, rate, vel, rows_out)
- *   -> (violated, min_distance)
+ *   -> (violated, min_distance, nearest)
  * chain: per joint of a serial chain (n × CHAIN_JOINT): the joint's parent
  * frame F in the previous joint's child body (the first: in the world), its
  * unit axis in F, and the child body in the joint's child frame M. pairs:
@@ -1291,7 +1291,8 @@ static PyObject *pair_names[6];
  * ∂ḋ/∂q̇] in mm/s and mm per rad: ḋ = n̂ · (v_A − v_B), a point p on the
  * child body of joint j moving at Σ_{i ≤ j} a_i × (p − o_i) q̇_i. Returns
  * how many rows some joint moves (|row| > 1e-6) whose rate at vel (n) is
- * below the bound by more than 1e-9, and the smallest distance (mm). */
+ * below the bound by more than 1e-9, the smallest distance (mm) and the
+ * index of its pair (-1 and infinity without pairs). */
 static PyObject *damper_rows(PyObject *self, PyObject *const *args,
                              Py_ssize_t nargs)
 {
@@ -1365,7 +1366,7 @@ static PyObject *damper_rows(PyObject *self, PyObject *const *args,
             memcpy(parent, body[j], sizeof parent);
         }
         double nearest = INFINITY;
-        long violated = 0;
+        long violated = 0, nearest_index = -1;
         int failed = 0;
         for (Py_ssize_t i = 0; i < k && !failed; ++i) {
             PyObject *pair = PySequence_GetItem(args[2], i);
@@ -1387,7 +1388,10 @@ static PyObject *damper_rows(PyObject *self, PyObject *const *args,
             double *row = rows + i * (n + 1);
             memset(row, 0, (size_t)(n + 1) * sizeof(double));
             double d = values[0] * 1000.0;
-            nearest = fmin(nearest, d);
+            if (d < nearest) {
+                nearest = d;
+                nearest_index = (long)i;
+            }
             row[0] = -(d - safety) * rate;
             for (int side = 0; side < 2; ++side) {
                 const double *g = values + 4 + side * PAIR_SIDE;
@@ -1418,7 +1422,7 @@ static PyObject *damper_rows(PyObject *self, PyObject *const *args,
             violated += largest > 1e-6 && rate_now < row[0] - 1e-9;
         }
         if (!failed) {
-            result = Py_BuildValue("(ld)", violated, nearest);
+            result = Py_BuildValue("(ldl)", violated, nearest, nearest_index);
         }
     }
     release(b, 4);
@@ -1478,7 +1482,7 @@ static PyMethodDef methods[] = {
     {"damper_rows", (PyCFunction)(void (*)(void))damper_rows, METH_FASTCALL,
      "damper_rows(chain, th, pairs, geometries, safety, rate, vel, "
      "rows_out) -> "
-     "(violated, min_distance)"},
+     "(violated, min_distance, nearest)"},
     {NULL, NULL, 0, NULL},
 };
 

@@ -176,6 +176,14 @@ def _execute(args, scenario, *, command) -> int:
         arrivals = int(np.sum(np.diff(arrays["state"]) > 0.5))
         print(f"arrivals: {arrivals}; final "
               f"{_waypoint_text(scenario, move, move_context) or 'target'}")
+        if "min_distance" in arrays:
+            active = arrays["active_constraints"]
+            print(f"clearance: smallest {arrays['min_distance'].min():.1f} "
+                  f"mm (safety {scenario.collision.safety_distance_mm:g} "
+                  f"mm); guard constraints active in "
+                  f"{np.count_nonzero(active > 0)} of {active.size} steps "
+                  f"(at most {int(active.max())} at once), arm stopped by "
+                  f"the guard in {np.count_nonzero(active < 0)}")
         if args.log is not None:
             np.savez(args.log, **arrays)
             print(f"log: {args.log}")

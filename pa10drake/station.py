@@ -21,7 +21,7 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, NUM_JOINTS, POSITION_LIMITS, Pa10Model, MakePa10Model)
 from pa10drake.scenario import (
-    Box, Cylinder, DynamicArm, ElbowSwing, HardwareArm, JointTeleop,
+    Box, CollisionParams, Cylinder, DynamicArm, ElbowSwing, HardwareArm, JointTeleop,
     JointVelocities, KinematicArm, LoadScenario, Posture, PoseTeleop,
     Scenario, Sphere, Waypoints)
 from pa10drake.systems import (
@@ -388,11 +388,17 @@ class _PrefixedBuilder:
 def _add_display(builder, systems, scenario, meshcat):
     """pa10disp on the diagram's SceneGraph."""
     arm = systems.arm_ports
+    collision = scenario.collision or CollisionParams()
     display = builder.AddSystem(Pa10Display(
         meshcat, base_in_world=scenario.base_in_world.transform(),
-        tool=scenario.tool.transform(), model=systems.model))
+        tool=scenario.tool.transform(), model=systems.model,
+        safety_distance=collision.safety_distance_mm,
+        influence_distance=collision.influence_distance_mm))
     builder.Connect(systems.scene_graph.get_query_output_port(),
                     display.GetInputPort("query_object"))
+    if systems.guard is not None:
+        builder.Connect(systems.guard.GetOutputPort("closest_pair"),
+                        display.GetInputPort("closest_pair"))
     builder.Connect(arm.display_th, display.GetInputPort("th"))
     if isinstance(scenario.target, PoseTeleop) or scenario.target.poses:
         builder.Connect(systems.move.GetOutputPort("frame"),

@@ -44,6 +44,12 @@ def test_sim_writes_the_log_of_the_design(tmp_path):
     assert np.sum(np.diff(data["state"]) > 0.5) >= 1
     assert plot.stat().st_size > 10000
     assert "arrivals:" in result.stdout
+    # The guard's part of the summary, from the same log.
+    smallest = data["min_distance"].min()
+    assert (f"clearance: smallest {smallest:.1f} mm (safety 20 mm); guard "
+            f"constraints active in "
+            f"{np.count_nonzero(data['active_constraints'] > 0)} of {n} "
+            f"steps") in result.stdout
 
 
 def test_sim_refuses_a_bad_scenario(tmp_path):

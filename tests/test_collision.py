@@ -3,10 +3,12 @@ the motion along an obstacle continued, nothing changed far from all."""
 
 import os
 
+import msgpack
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, seed, settings, strategies as st
 
+from pydrake.geometry import Meshcat
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
@@ -130,6 +132,53 @@ def test_the_real_arm_stops_above_the_table_too():
           f"clearance {distance.min():.3f} mm")
     assert tool[2].min() >= TABLE_TOP_MM + SAFETY_MM - 1.0
     assert tool[2, -1] == pytest.approx(TABLE_TOP_MM + SAFETY_MM, abs=1.0)
+
+
+def meshcat_visible(meshcat, path):
+    return msgpack.unpackb(meshcat._GetPackedProperty(path, "visible"))[
+        "value"]
+
+
+def test_meshcat_draws_the_obstacles_and_the_closest_pair():
+    # The scene tree Meshcat holds: the obstacles among the arm's drawing,
+    # and the guard's closest pair, red once held at the safety distance,
+    # hidden without the guard.
+    meshcat = Meshcat()
+    scenario = LoadScenario()
+    scenario.obstacles.append(Obstacle(
+        name="post", shape=Box(size_mm=[50.0, 50.0, 300.0]),
+        pose=Pose(xyz_mm=[300.0, 600.0, 250.0])))
+    scenario.target.poses = [UNDER_THE_TABLE]
+    diagram = MakeRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(4.0)
+    for name in ("table", "post"):
+        assert meshcat.HasPath(f"pa10disp/arm/obstacle/{name}"), name
+    guard = diagram.GetSubsystemByName("guard")
+    closest = guard.GetOutputPort("closest_pair").Eval(
+        guard.GetMyContextFromRoot(simulator.get_context()))
+    # The tool point held above the table: the pair's points 20 mm apart,
+    # one on the table top.
+    assert closest[0] == pytest.approx(SAFETY_MM, abs=0.5)
+    assert np.linalg.norm(closest[1:4] - closest[4:]) == pytest.approx(
+        closest[0], abs=1e-6)
+    assert min(closest[3], closest[6]) == pytest.approx(TABLE_TOP_MM,
+                                                        abs=1e-6)
+    assert meshcat_visible(meshcat, "pa10disp/closest_pair")
+    line = msgpack.unpackb(meshcat._GetPackedObject(
+        "pa10disp/closest_pair/line"))
+    colour = line["object"]["materials"][0]["color"]
+    assert colour == 0xE50000  # red: held at the safety distance
+    ends = np.frombuffer(line["object"]["geometries"][0]["data"][
+        "attributes"]["position"]["array"].data, dtype=np.float32)
+    np.testing.assert_allclose(ends * 1000.0, closest[1:], atol=0.01)
+
+    unguarded = Meshcat()
+    scenario.collision = None
+    diagram = MakeRmrcDiagram(scenario, unguarded)
+    Simulator(diagram).AdvanceTo(0.1)
+    assert unguarded.HasPath("pa10disp/arm/obstacle/post")
+    assert not meshcat_visible(unguarded, "pa10disp/closest_pair")
 
 
 # Random obstacles, targets, base placements and tools, both arm modes, both

@@ -311,15 +311,16 @@ def test_damper_rows_match_drakes_jacobians(seed):
                                      pairs, 20.0, 10.0)
         rows = np.empty((len(pairs), 8))
         vel = rng.uniform(-1, 1, 7)
-        violated, nearest = _kernels.damper_rows(
+        violated, nearest, index = _kernels.damper_rows(
             guard._chain, q, pairs, value.geometries, 20.0, 10.0, vel, rows)
         np.testing.assert_allclose(rows, expected.reshape(rows.shape),
                                    rtol=1e-9, atol=1e-9)
         movable = np.abs(rows[:, 1:]).max(axis=1, initial=0) > 1e-6
         assert violated == np.sum(
             movable & (rows[:, 1:] @ vel < rows[:, 0] - 1e-9))
-        assert nearest == min([1000 * p.distance for p in pairs],
-                              default=np.inf)
+        distances = [1000 * p.distance for p in pairs]
+        assert nearest == min(distances, default=np.inf)
+        assert index == (int(np.argmin(distances)) if pairs else -1)
         compared += len(pairs)
     assert compared > 20
 

@@ -30,6 +30,7 @@ class _GuardValue:
         self.geometries = {}  # see CollisionGuard._learn_geometries
         self.vel = np.zeros(NUM_JOINTS)
         self.min_distance = 0.0
+        self.nearest = None  # the SignedDistancePair at min_distance
         self.active = 0
 
 
@@ -49,6 +50,7 @@ class CollisionGuard(LeafSystem):
         - vel
         - min_distance
         - active
+        - closest_pair
 
     ``vel`` (7, rad/s) is jinv's solution for the mixer's sequence
     ``y_jacob`` at the arm's angles ``th``; ``query_object`` is the
@@ -66,10 +68,13 @@ class CollisionGuard(LeafSystem):
     does not approach continues, the hand slides along the obstacle.
     Repeated while another damper is violated, up to MAX_ACTIVE_CONSTRAINTS
     rows; what the (damped) solve leaves approaching too fast is then
-    scaled down whole, and if nothing suffices the output is zero. ``min_distance``
-    (1, mm) is the smallest d, the influence distance when no pair is
+    scaled down whole, and if nothing suffices the output is zero.
+    ``min_distance`` (1, mm) is the smallest d, the influence distance when no pair is
     within it; ``active`` (1) the number of rows of the re-solve (0 when
-    ``vel`` passed unchanged; −1 when the arm was stopped).
+    ``vel`` passed unchanged; −1 when the arm was stopped);
+    ``closest_pair`` (7, mm) [d, witness point on A, witness point on B]
+    (world frame) of the pair at ``min_distance``, the points zero when no
+    pair is within the influence distance.
     """
 
     def __init__(self, plant, jinv, *,
@@ -117,6 +122,10 @@ class CollisionGuard(LeafSystem):
                                      prerequisites_of_calc=ticket)
         self.DeclareVectorOutputPort("active", 1, self._calc_active,
                                      prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort(
+            "closest_pair", 7, self._calc_closest_pair,
+            prerequisites_of_calc=ticket | {
+                self.input_port_ticket(self._query.get_index())})
 
     def safety_distance(self) -> float:
         return self._safety
@@ -133,6 +142,18 @@ class CollisionGuard(LeafSystem):
     def _calc_active(self, context, output):
         output.SetAtIndex(0, self._eval(context).active)
 
+    def _calc_closest_pair(self, context, output):
+        value = self._eval(context)
+        closest = np.zeros(7)
+        closest[0] = value.min_distance
+        if value.nearest is not None:
+            query = self._query.Eval(context)
+            pair = value.nearest
+            closest[1:4] = query.GetPoseInWorld(pair.id_A) @ pair.p_ACa
+            closest[4:] = query.GetPoseInWorld(pair.id_B) @ pair.p_BCb
+            closest[1:] *= MM_PER_M
+        output.SetFromVector(closest)
+
     def _calc_guard(self, context, abstract_value):
         value = abstract_value.get_mutable_value()
         vel = self._vel.Eval(context)
@@ -142,15 +163,17 @@ class CollisionGuard(LeafSystem):
         if not pairs:
             value.vel[:] = vel
             value.min_distance = self._influence
+            value.nearest = None
             value.active = 0
             return
         th = self._th.Eval(context)
         if not value.geometries:
             self._learn_geometries(value, query.inspector())
         rows = np.empty((len(pairs), NUM_JOINTS + 1))
-        violated, value.min_distance = _kernels.damper_rows(
+        violated, value.min_distance, nearest = _kernels.damper_rows(
             self._chain, th, pairs, value.geometries, self._safety,
             self._rate, vel, rows)
+        value.nearest = pairs[nearest]
         if not violated:
             value.vel[:] = vel
             value.active = 0

@@ -20,6 +20,7 @@ class Pa10Display(Diagram):
         input_ports:
         - th
         - target (optional)
+        - closest_pair (optional)
         - query_object (with a shared model)
 
     ``th`` (7, rad) poses a PA10 drawn by Drake's MeshcatVisualizer in
@@ -29,14 +30,18 @@ class Pa10Display(Diagram):
     ``base_in_world``, the diagram's shared one) the SceneGraph is the
     diagram's: it is posed outside, and ``query_object`` takes its query
     output; ``th`` then only places the tool's marks. ``target`` (12, world
-    frame, mm) is drawn as a triad when connected. The tool frame (``tool``
-    in the flange frame) is drawn as a triad and its point leaves a fading
-    trail.
+    frame, mm) is drawn as a triad when connected; ``closest_pair`` (7, mm;
+    the collision guard's, with its ``safety_distance`` and
+    ``influence_distance``) as a line between the nearest points while
+    within the influence distance (see Pa10Markers). The tool frame
+    (``tool`` in the flange frame) is drawn as a triad and its point leaves
+    a fading trail.
     """
 
     def __init__(self, meshcat, *, base_in_world=IDENTITY_FRAME,
                  tool=IDENTITY_FRAME, prefix="pa10disp",
-                 publish_period=1 / 64, model=None):
+                 publish_period=1 / 64, model=None, safety_distance=20.0,
+                 influence_distance=100.0):
         super().__init__()
         builder = DiagramBuilder()
         X_WB = transform_from_frame(base_in_world, "pa10disp base_in_world")
@@ -73,7 +78,9 @@ class Pa10Display(Diagram):
             model.plant, tool=tool))
         markers = builder.AddSystem(Pa10Markers(
             meshcat, base_in_world=base_in_world, prefix=prefix,
-            publish_period=2 * publish_period))
+            publish_period=2 * publish_period,
+            safety_distance=safety_distance,
+            influence_distance=influence_distance))
         builder.Connect(fk.GetOutputPort("frame"),
                         markers.GetInputPort("tool_frame"))
         if th is None:
@@ -81,5 +88,7 @@ class Pa10Display(Diagram):
         else:
             builder.ConnectInput(th, fk.GetInputPort("th"))
         builder.ExportInput(markers.GetInputPort("target"), "target")
+        builder.ExportInput(markers.GetInputPort("closest_pair"),
+                            "closest_pair")
         builder.BuildInto(self)
         self.set_name("pa10disp")

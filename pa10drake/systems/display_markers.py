@@ -1,9 +1,9 @@
-"""The marks pa10disp draws besides the arm: target and tool triads and a
-fading trail of the tool point."""
+"""The marks pa10disp draws besides the arm: target and tool triads, a
+fading trail of the tool point and the collision guard's closest pair."""
 
 import numpy as np
 
-from pydrake.geometry import Cylinder, Rgba
+from pydrake.geometry import Cylinder, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem
 
@@ -18,6 +18,12 @@ _AXIS_POSES = (
     RigidTransform(RotationMatrix.MakeXRotation(np.pi / 2), [0, 0.5, 0]),
     RigidTransform([0, 0, 0.5]),
 )
+
+
+# The closest pair within the influence distance, and held at the safety
+# distance.
+_NEAR_COLOUR = Rgba(1.0, 0.6, 0.0, 1.0)
+_HELD_COLOUR = Rgba(0.9, 0.0, 0.0, 1.0)
 
 
 def AddTriad(meshcat, path, *, length=0.1, radius=0.004, opacity=1.0):
@@ -39,9 +45,14 @@ class Pa10Markers(LeafSystem):
         input_ports:
         - tool_frame
         - target (optional)
+        - closest_pair (optional)
 
     ``tool_frame`` (12, base frame, mm; pa10fk's ``frame``) and ``target``
-    (12, world frame, mm; move's ``frame``) are drawn as triads; the tool
+    (12, world frame, mm; move's ``frame``) are drawn as triads;
+    ``closest_pair`` (7, mm; the collision guard's) as a line between its
+    two witness points with a dot at each, shown while its distance is
+    below ``influence_distance`` (mm), orange, red once within 1 mm of
+    ``safety_distance`` (the guard holds it there); the tool
     point leaves a trail of ``trail_segments`` segments of
     ``segment_seconds`` each, older ones fainter. Drawing happens in a
     periodic publish event, timed into Meshcat's recording when one is on.
@@ -51,7 +62,8 @@ class Pa10Markers(LeafSystem):
 
     def __init__(self, meshcat, *, base_in_world=IDENTITY_FRAME,
                  prefix="pa10disp", publish_period=1 / 32,
-                 trail_segments=8, segment_seconds=2.0):
+                 trail_segments=8, segment_seconds=2.0,
+                 safety_distance=20.0, influence_distance=100.0):
         super().__init__()
         self.set_name("markers")
         self._meshcat = meshcat
@@ -60,6 +72,9 @@ class Pa10Markers(LeafSystem):
                                           "markers base_in_world")
         self._tool_frame = self.DeclareVectorInputPort("tool_frame", 12)
         self._target = self.DeclareVectorInputPort("target", 12)
+        self._closest_pair = self.DeclareVectorInputPort("closest_pair", 7)
+        self._safety = float(safety_distance)
+        self._influence = float(influence_distance)
         self._segments = int(trail_segments)
         self._segment_seconds = float(segment_seconds)
         self._trail = []
@@ -69,6 +84,10 @@ class Pa10Markers(LeafSystem):
         AddTriad(meshcat, f"{prefix}/tool", length=0.08, radius=0.003)
         AddTriad(meshcat, f"{prefix}/target", length=0.12, radius=0.005,
                  opacity=0.6)
+        for end in ("a", "b"):
+            meshcat.SetObject(f"{prefix}/closest_pair/{end}", Sphere(0.006),
+                              _NEAR_COLOUR)
+        meshcat.SetProperty(f"{prefix}/closest_pair", "visible", False)
 
     def _start(self, context):
         for k in range(self._segments):
@@ -93,6 +112,25 @@ class Pa10Markers(LeafSystem):
             self._meshcat.SetProperty(f"{self._prefix}/target", "visible",
                                       False, t)
         self._extend_trail(t, X_WT_frame[9:] / MM_PER_M)
+        self._draw_closest_pair(t, context)
+
+    def _draw_closest_pair(self, t, context):
+        path = f"{self._prefix}/closest_pair"
+        shown = self._closest_pair.HasValue(context)
+        if shown:
+            closest = self._closest_pair.Eval(context)
+            shown = closest[0] < self._influence
+        self._meshcat.SetProperty(path, "visible", bool(shown), t)
+        if not shown:
+            return
+        ends = closest[1:].reshape(2, 3) / MM_PER_M
+        colour = (_HELD_COLOUR if closest[0] <= self._safety + 1.0
+                  else _NEAR_COLOUR)
+        self._meshcat.SetLine(f"{path}/line", ends.T, line_width=4.0,
+                              rgba=colour)
+        for end, point in zip("ab", ends):
+            self._meshcat.SetTransform(f"{path}/{end}", RigidTransform(point),
+                                       t)
 
     def _extend_trail(self, t, p_WT):
         segment = int((t - self._trail_start) / self._segment_seconds)
