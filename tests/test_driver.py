@@ -565,8 +565,9 @@ def test_driver_process_in_a_network_namespace(capsys):
     # (d) The restarted commander's session is served.
     assert r["restart_session_served"]
     assert np.all(np.sign(r["moved"]) == np.sign(r["move_velocity"]))
-    assert np.allclose(r["moved"], np.multiply(r["move_velocity"], 0.6),
-                       atol=0.05)
+    assert np.allclose(r["moved"], r["moved_as_commanded"], atol=0.03)
+    assert np.all(np.abs(r["moved_as_commanded"])
+                  <= np.abs(np.multiply(r["move_velocity"], 0.6)) + 0.01)
     # SIGTERM: ramp to zero at the acceleration limit, exit 0.
     assert r["sigterm_returncode"] == 0
     assert Status.STOPPING in r["states_after_sigterm"]
@@ -730,6 +731,7 @@ def _orchestrate():
         # command-to-status latency, each command sent at a random phase of
         # the driver's tick (not just after a status arrives).
         start_q = np.array(link.received[-1][1].joint_position_measured)
+        window = len(link.received) - 1
         move_until = time.monotonic() + 0.6
         rng = np.random.default_rng(0)
 
@@ -745,6 +747,14 @@ def _orchestrate():
                                        and status.state == Status.RUNNING)
         r["moved"] = (np.array(status.joint_position_measured)
                       - start_q).tolist()
+        # What the driver commanded over the window, integrated on the
+        # statuses' arrival times: a starved commander (a loaded machine)
+        # gets its commands refused as stale for a while, and the arm then
+        # moves less than 0.6 s of MOVE_VELOCITY.
+        served = link.received[window:]
+        r["moved_as_commanded"] = sum(
+            (t1 - t0) * np.array(s0.joint_velocity_commanded)
+            for (t0, s0), (t1, _) in zip(served, served[1:])).tolist()
         r["move_velocity"] = MOVE_VELOCITY.tolist()
         first_seen = {}
         for t, s in link.received:
