@@ -72,6 +72,46 @@ def test_folding_the_wrist_stops_the_tool_at_the_safety_distance():
     assert log["min_distance"].min() >= SAFETY_MM - 0.5
 
 
+def test_folding_the_elbow_stops_the_forearm_at_the_safety_distance():
+    # E1 at its 137° limit leaves the forearm's W1 housing (link5) 29 mm
+    # from the upper arm (link3): with a 40 mm safety distance a constant
+    # joint task folding E1 at 1 rad/s is stopped by the upper arm, before
+    # the limit. No tool: the default one passes 25 mm from the W1 housing.
+    scenario = LoadScenario()
+    scenario.tool = Pose()
+    scenario.collision.safety_distance_mm = 40.0
+    scenario.mixer.cartesian = [0.0] * 6
+    scenario.mixer.joint = [1.0] * 7
+    scenario.joint_task = JointVelocities(velocity=[0, 0, 0, 1.0, 0, 0, 0])
+    diagram = MakeRmrcDiagram(scenario, log=True)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(3.0)
+    context = simulator.get_context()
+    e1 = np.rad2deg(diagram.GetSubsystemByName("log_th").FindLog(
+        context).data()[3])
+    distance = diagram.GetSubsystemByName("log_min_distance").FindLog(
+        context).data()[0]
+    guard = diagram.GetSubsystemByName("guard")
+    closest = guard.GetOutputPort("closest_pair").Eval(
+        guard.GetMyContextFromRoot(context))
+    print(f"E1 from 90 deg stops at {e1[-1]:.1f} deg (limit 137), "
+          f"clearance {distance[-1]:.3f} mm")
+    assert e1[-1] < 136.0  # held before its limit
+    assert e1[-1] > 120.0  # by the upper arm, not by something far away
+    assert distance[-1] == pytest.approx(40.0, abs=0.5)
+    assert distance.min() >= 40.0 - 0.5
+    assert closest[0] == pytest.approx(distance[-1])
+    # The nearest pair: the upper arm (link3) and the forearm (link5).
+    query = guard.GetInputPort("query_object").Eval(
+        guard.GetMyContextFromRoot(context))
+    inspector = query.inspector()
+    nearest = min(query.ComputeSignedDistancePairwiseClosestPoints(0.1),
+                  key=lambda pair: pair.distance)
+    bodies = {inspector.GetName(inspector.GetFrameId(geometry))
+              for geometry in (nearest.id_A, nearest.id_B)}
+    assert bodies == {"pa10::link3", "pa10::link5"}
+
+
 def test_far_from_everything_the_guard_changes_no_bit():
     # The default tour never comes within reach of a damper: the joint
     # velocities are those of the diagram without the guard, to the bit.
