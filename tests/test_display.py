@@ -14,7 +14,7 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
 from browser import arm_blue_pixels, chromium, screenshot, screenshot_until
-from pa10drake.pa10 import JOINT_NAMES
+from pa10drake.pa10 import JOINT_NAMES, VELOCITY_LIMITS
 from pa10drake.scenario import LoadScenario
 from pa10drake.frames import frame_from_transform
 from pa10drake.station import MakeRmrcDiagram, StartHandFrame
@@ -47,7 +47,7 @@ def click(meshcat, button):
 def test_sliders_default_channels(meshcat):
     sliders = VelocitySliders(meshcat)
     assert sliders.get_name() == "slider"
-    assert sliders.labels() == list(JOINT_NAMES)
+    assert sliders.labels() == [f"{name} (rad/s)" for name in JOINT_NAMES]
     out = sliders.GetOutputPort("out")
     assert out.size() == 7
     context = sliders.CreateDefaultContext()
@@ -60,9 +60,10 @@ def test_sliders_values_reach_out_and_stop_zeroes(meshcat):
     simulator = Simulator(sliders)
     context = simulator.get_mutable_context()
     out = sliders.GetOutputPort("out")
-    meshcat.SetSliderValue("E1", 1.5)
-    meshcat.SetSliderValue("W2", -3.0)
-    meshcat.SetSliderValue("S1", 5.0)  # beyond the range: clamped to 1 rad/s
+    meshcat.SetSliderValue("E1 (rad/s)", 1.5)
+    meshcat.SetSliderValue("W2 (rad/s)", -3.0)
+    # Beyond the range: clamped to 1 rad/s.
+    meshcat.SetSliderValue("S1 (rad/s)", 5.0)
     simulator.AdvanceTo(0.01)
     np.testing.assert_allclose(out.Eval(context),
                                [1.0, 0, 0, 1.5, 0, 0, -3.0])
@@ -73,11 +74,64 @@ def test_sliders_values_reach_out_and_stop_zeroes(meshcat):
     simulator.AdvanceTo(0.02)
     np.testing.assert_array_equal(out.Eval(context), np.zeros(7))
     simulator.AdvanceTo(0.2)
-    for name in JOINT_NAMES:
-        assert meshcat.GetSliderValue(name) == 0.0
-    meshcat.SetSliderValue("E2", 0.5)
+    for label in sliders.labels():
+        assert meshcat.GetSliderValue(label) == 0.0
+    meshcat.SetSliderValue("E2 (rad/s)", 0.5)
     simulator.AdvanceTo(0.25)
     np.testing.assert_allclose(out.Eval(context), [0, 0, 0, 0, 0.5, 0, 0])
+    meshcat.DeleteAddedControls()
+
+
+def wait_for_clicks(meshcat, button, count):
+    deadline = time.monotonic() + 5
+    while (meshcat.GetButtonClicks(button) < count
+           and time.monotonic() < deadline):
+        time.sleep(0.01)
+
+
+def test_fine_sliders_range_an_eighth_of_the_limits_in_exact_steps(meshcat):
+    sliders = VelocitySliders(meshcat)
+    simulator = Simulator(sliders)
+    context = simulator.get_mutable_context()
+    out = sliders.GetOutputPort("out")
+    meshcat.SetSliderValue("S1 (rad/s)", 0.3)
+    simulator.AdvanceTo(0.01)
+    assert out.Eval(context)[0] == 0.296875  # 19/64: the nearest step
+    click(meshcat, "fine / coarse")
+    wait_for_clicks(meshcat, "fine / coarse", 1)
+    # From the click on zero; then fine sliders, starting at zero.
+    simulator.AdvanceTo(0.02)
+    np.testing.assert_array_equal(out.Eval(context), np.zeros(7))
+    simulator.AdvanceTo(0.1)
+    assert sliders.is_fine(context)
+    assert sliders.labels() == [f"{name} (rad/s, fine)"
+                                for name in JOINT_NAMES]
+    np.testing.assert_array_equal(out.Eval(context), np.zeros(7))
+    # Each ranged to an eighth of its speed limit (in 1/512 rad/s steps).
+    for label, limit in zip(sliders.labels(), VELOCITY_LIMITS):
+        high = meshcat.SetSliderValue(label, 10.0)
+        assert limit / 8 - 1 / 512 < high <= limit / 8
+    meshcat.SetSliderValue("E2 (rad/s, fine)", 0.1)
+    simulator.AdvanceTo(0.11)
+    assert out.Eval(context)[4] == 0.099609375  # 51/512
+    # Every value a step can give prints as short as its step.
+    for k in range(-64, 65):
+        value = meshcat.SetSliderValue("S1 (rad/s, fine)", k / 512 + 1e-7)
+        assert value == k / 512 and len(repr(value)) <= 12
+    click(meshcat, "fine / coarse")
+    wait_for_clicks(meshcat, "fine / coarse", 2)
+    simulator.AdvanceTo(0.2)
+    assert not sliders.is_fine(context)
+    assert sliders.labels()[0] == "S1 (rad/s)"
+    assert meshcat.SetSliderValue("S1 (rad/s)", 10.0) == 1.0
+    meshcat.DeleteAddedControls()
+
+
+def test_pose_sliders_keep_typed_values_to_exact_steps(meshcat):
+    from pydrake.math import RigidTransform
+    PoseSliders(meshcat, frame_from_transform(RigidTransform([0.6, 0, 0.9])))
+    assert meshcat.SetSliderValue("z (mm)", 236.7) == 236.75
+    assert repr(meshcat.GetSliderValue("z (mm)")) == "236.75"
     meshcat.DeleteAddedControls()
 
 
@@ -103,7 +157,7 @@ def test_joint_teleop_sliders_drive_the_arm(meshcat):
     scenario = LoadScenario("diagrams/joint_teleop.yaml")
     diagram = MakeRmrcDiagram(scenario, meshcat, log=True)
     simulator = Simulator(diagram)
-    meshcat.SetSliderValue("E2", 1.0)
+    meshcat.SetSliderValue("E2 (rad/s)", 1.0)
     simulator.AdvanceTo(1.0)
     th = diagram.GetSubsystemByName("log_th").FindLog(
         simulator.get_context()).data()
@@ -125,7 +179,7 @@ def test_pose_sliders_start_at_the_frame_follow_the_sliders_and_go_home(
     simulator = Simulator(sliders)
     context = simulator.get_mutable_context()
     frame = sliders.GetOutputPort("frame")
-    # At the start frame, to the sliders' 0.1 mm and 0.1° steps.
+    # At the start frame, to half the sliders' 0.25 mm and 0.25° steps.
     np.testing.assert_allclose(frame.Eval(context)[9:], start[9:], atol=0.05)
     np.testing.assert_allclose(frame.Eval(context)[:9], start[:9],
                                atol=np.deg2rad(0.1))

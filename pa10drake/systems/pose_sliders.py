@@ -12,7 +12,10 @@ HOME_BUTTON = "home"
 # the fixed x, y, z axes, as in the scenario's poses).
 LABELS = ("x (mm)", "y (mm)", "z (mm)", "roll (deg)", "pitch (deg)",
           "yaw (deg)")
-STEP = 0.1  # mm or degrees: Meshcat rounds a slider's value to its step
+# mm or degrees: Meshcat (and the browser) round a slider's value to k ·
+# step, exact for a binary fraction: a typed 236.7 shows as 236.75, never
+# as 236.70000000000002.
+STEP = 0.25
 
 
 class PoseSliders(ResetSliders):
@@ -27,8 +30,8 @@ class PoseSliders(ResetSliders):
     It stands where ``move`` does in the figure: ``frame`` (12, mm) is the
     target for frm_ctrl, read from the sliders at every evaluation. The
     sliders start at ``frame`` (e.g. the hand's pose at the start) rounded
-    to their steps of 0.1 mm and 0.1°, so the arm settles by at most that
-    much before a slider moves; positions range ``reach_mm`` either side of
+    to their steps of 0.25 mm and 0.25°, so the arm settles by at most half
+    that before a slider moves; positions range ``reach_mm`` either side of
     it, angles over ±180°. The "home" button puts every slider back at the
     start pose; the output reads that pose from the click on.
     """

@@ -30,8 +30,23 @@ class ResetSliders(LeafSystem):
     def labels(self):
         return list(self._labels)
 
-    def slider_values(self):
-        return [self._meshcat.GetSliderValue(label) for label in self._labels]
+    def slider_values(self, labels=None):
+        """The values of the sliders ``labels`` (by default the current
+        ones)."""
+        return [self._meshcat.GetSliderValue(label)
+                for label in (self._labels if labels is None else labels)]
+
+    def replace_sliders(self, sliders, reset_values):
+        """Deletes the current sliders and adds ``sliders`` (label, min,
+        max, step), each starting at its reset value, which the button
+        restores from then on."""
+        for label in self._labels:
+            self._meshcat.DeleteSlider(label)
+        self._labels = [label for label, *_ in sliders]
+        self._reset_values = list(reset_values)
+        for (label, low, high, step), value in zip(sliders,
+                                                   self._reset_values):
+            self._meshcat.AddSlider(label, low, high, step, value)
 
     def reset_pending(self, context) -> bool:
         seen = context.get_discrete_state(self._clicks_index).get_value()[0]
