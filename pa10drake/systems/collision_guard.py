@@ -15,8 +15,12 @@ from pa10drake.systems.cache import WeakValueProducer
 DEFAULT_SAFETY_DISTANCE_MM = 20.0
 DEFAULT_INFLUENCE_DISTANCE_MM = 100.0
 # The velocity damper's time constant (s): a gap above the safety distance
-# may close no faster than (d − d_s) / τ, so it shrinks exponentially.
-DEFAULT_DAMPER_TIME_CONSTANT = 0.1
+# may close no faster than (d − d_s) / τ, so it shrinks exponentially. An
+# arm that follows its command with a lag L overshoots the safety distance
+# once L exceeds about τ / e: the dynamic arm and the PA10's velocity loop
+# (about 10 Hz) lag by tens of ms, and at τ = 0.1 s a random world found
+# 0.53 mm of overshoot on the dynamic arm; 0.2 s leaves a margin.
+DEFAULT_DAMPER_TIME_CONSTANT = 0.2
 # Rows of the re-solve beyond which the guard gives up and stops the arm.
 MAX_ACTIVE_CONSTRAINTS = 6
 _TOLERANCE = 1e-9  # mm/s, on a damper
