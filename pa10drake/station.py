@@ -389,11 +389,19 @@ def _add_display(builder, systems, scenario, meshcat):
     """pa10disp on the diagram's SceneGraph."""
     arm = systems.arm_ports
     collision = scenario.collision or CollisionParams()
+    limits = scenario.jinv.joint_limits
     display = builder.AddSystem(Pa10Display(
         meshcat, base_in_world=scenario.base_in_world.transform(),
         tool=scenario.tool.transform(), model=systems.model,
         safety_distance=collision.safety_distance_mm,
-        influence_distance=collision.influence_distance_mm))
+        influence_distance=collision.influence_distance_mm,
+        held_margin=0.0 if limits is None else np.deg2rad(limits.margin_deg)))
+    # The command reaching the arm: the guard's, else jinv's.
+    command = systems.guard if systems.guard is not None else systems.jinv
+    builder.Connect(command.GetOutputPort("vel"), display.GetInputPort("vel"))
+    if isinstance(systems.arm, Pa10Hardware):
+        builder.Connect(systems.arm.GetOutputPort("driver_state"),
+                        display.GetInputPort("driver_state"))
     builder.Connect(systems.scene_graph.get_query_output_port(),
                     display.GetInputPort("query_object"))
     if systems.guard is not None:

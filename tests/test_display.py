@@ -7,6 +7,7 @@ import subprocess
 import sys
 import time
 
+import msgpack
 import numpy as np
 import pytest
 
@@ -15,11 +16,13 @@ from pydrake.systems.analysis import Simulator
 
 from browser import arm_blue_pixels, chromium, screenshot, screenshot_until
 from pa10drake.pa10 import JOINT_NAMES, VELOCITY_LIMITS
-from pa10drake.scenario import LoadScenario
+from pa10drake.scenario import JointVelocities, LoadScenario
 from pa10drake.frames import frame_from_transform
-from pa10drake.station import MakeRmrcDiagram, StartHandFrame
+from pa10drake.station import MakeModel, MakeRmrcDiagram, StartHandFrame
 from pa10drake.systems import (
     SPEC_DEFAULT_CHANNEL, Pa10Display, PoseSliders, VelocitySliders)
+from pa10drake.systems.limit_markers import (
+    AT_LIMIT, JOINT_COLOURS, SPEED_LIMITED)
 
 needs_chromium = pytest.mark.skipif(
     chromium() is None and not os.environ.get("CI"),
@@ -226,6 +229,65 @@ def test_pose_teleop_moves_the_hand_to_the_sliders(meshcat):
     assert log("state")[0, -1] == 1.0   # arrived
     assert np.linalg.norm(frame[9:] - target[9:]) < 1.0
     meshcat.DeleteAddedControls()
+
+
+def band(meshcat, name):
+    """(visible, [r, g, b, a] or None) of a limit band in the scene tree."""
+    path = f"pa10disp/limits/{name}"
+    visible = msgpack.unpackb(meshcat._GetPackedProperty(path, "visible"))[
+        "value"]
+    packed = meshcat._GetPackedProperty(path, "color")
+    colour = msgpack.unpackb(packed)["value"] if packed else None
+    return visible, colour
+
+
+def rgba(colour):
+    return pytest.approx([colour.r(), colour.g(), colour.b(), colour.a()])
+
+
+def test_the_arm_shows_joints_held_at_a_limit_or_at_a_speed_limit(meshcat):
+    # A joint task folding E1 toward its 137° limit and asking W2 for 10
+    # rad/s: jinv scales the command until W2 runs at its 2π rad/s (amber
+    # band); E1 and W2 reach their limits (red); reversed, both clear.
+    scenario = LoadScenario()
+    scenario.mixer.cartesian = [0.0] * 6
+    scenario.mixer.joint = [1.0] * 7
+    scenario.joint_task = JointVelocities(velocity=[0, 0, 0, 1.0, 0, 0, 10.0])
+    diagram = MakeRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.2)
+    assert band(meshcat, "W2") == (True, rgba(JOINT_COLOURS[SPEED_LIMITED]))
+    for name in ("S1", "S2", "S3", "E1", "E2", "W1"):
+        assert not band(meshcat, name)[0], name
+    simulator.AdvanceTo(2.5)
+    assert band(meshcat, "E1") == (True, rgba(JOINT_COLOURS[AT_LIMIT]))
+    # W2 too, at its 255° limit since 0.7 s.
+    assert band(meshcat, "W2") == (True, rgba(JOINT_COLOURS[AT_LIMIT]))
+    # The band sits at the elbow, around E1's axis.
+    th = diagram.GetSubsystemByName("vel_7dof").GetOutputPort("th").Eval(
+        diagram.GetSubsystemByName("vel_7dof").GetMyContextFromRoot(
+            simulator.get_context()))
+    assert np.rad2deg(th[3]) == pytest.approx(137.0, abs=0.01)
+    plant = MakeModel(scenario).plant
+    plant_context = plant.CreateDefaultContext()
+    plant.SetPositions(plant_context, th)
+    X_WE1 = plant.GetJointByName("E1").frame_on_child().CalcPoseInWorld(
+        plant_context)
+    X_WBand = np.reshape(msgpack.unpackb(meshcat._GetPackedTransform(
+        "pa10disp/limits/E1"))["matrix"], (4, 4)).T
+    np.testing.assert_allclose(X_WBand[:3, 3], X_WE1.translation(),
+                               atol=1e-9)
+    axis = X_WE1.rotation() @ plant.GetJointByName("E1").revolute_axis()
+    np.testing.assert_allclose(X_WBand[:3, 2], axis, atol=1e-9)
+    source = diagram.GetSubsystemByName("joint_velocity")
+    source.get_mutable_source_value(source.GetMyMutableContextFromRoot(
+        simulator.get_mutable_context())).set_value(
+            np.array([0, 0, 0, -0.5, 0, 0, -0.5]))
+    simulator.AdvanceTo(3.0)
+    for name in JOINT_NAMES:
+        assert not band(meshcat, name)[0], name
+    assert not band(meshcat, "driver")[0]  # no driver in a simulation
+    meshcat.Delete()
 
 
 def test_teleop_needs_meshcat():

@@ -1,6 +1,7 @@
 """pa10vel and the hardware diagram, in-process on memq:// against the real
 driver core with its emulator; the two diagrams compared."""
 
+import msgpack
 import numpy as np
 import pytest
 
@@ -166,3 +167,48 @@ def test_hardware_diagram_without_meshcat_is_figure_2_3():
                             lcm=DrakeLcm("memq://"))
     assert {s.get_name() for s in shown.GetSystems()} == FIGURE_2_3 | guard | {
         "pa10disp"}
+
+
+def test_the_page_shows_the_drivers_state_at_the_base():
+    # The ring at the base: green while the driver runs our session, red
+    # while it refuses a command (one not finite, injected on the wire),
+    # green again after.
+    from pydrake.geometry import Meshcat
+    from pa10drake.driver.driver import COMMAND_CHANNEL
+    from pa10drake.lcmtypes import lcmt_pa10_command
+    from pa10drake.systems.limit_markers import (
+        DRIVER_COLOURS, DRIVER_REFUSING, DRIVER_RUNNING)
+    meshcat = Meshcat()
+    scenario = LoadScenario("diagrams/hardware.yaml")
+    lcm = DrakeLcm("memq://")
+    diagram = MakeRmrcDiagram(scenario, meshcat, lcm=lcm)
+    builder = DiagramBuilder()
+    builder.AddSystem(diagram)
+    AddEmulatedDriver(builder, lcm, scenario.initial_positions())
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(0.5)
+
+    def ring():
+        path = "pa10disp/limits/driver"
+        visible = msgpack.unpackb(meshcat._GetPackedProperty(
+            path, "visible"))["value"]
+        return visible, msgpack.unpackb(meshcat._GetPackedProperty(
+            path, "color"))["value"]
+
+    def colour(state):
+        c = DRIVER_COLOURS[state]
+        return pytest.approx([c.r(), c.g(), c.b(), c.a()])
+
+    assert ring() == (True, colour(DRIVER_RUNNING))
+    bad = lcmt_pa10_command()
+    bad.num_joints = 7
+    bad.joint_velocity = [float("nan")] * 7
+    bad.seq, bad.session_id = 1, 12345
+    lcm.Publish(COMMAND_CHANNEL, bad.encode())
+    seen = []
+    for k in range(1, 41):
+        simulator.AdvanceTo(0.5 + 0.005 * k)
+        seen.append(ring()[1])
+    assert colour(DRIVER_REFUSING) in seen, seen
+    simulator.AdvanceTo(1.0)
+    assert ring() == (True, colour(DRIVER_RUNNING))

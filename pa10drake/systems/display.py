@@ -8,6 +8,7 @@ from pa10drake.frames import IDENTITY_FRAME, transform_from_frame
 from pa10drake.pa10 import BASE_FRAME_NAME, MakePa10Model
 from pa10drake.systems.display_markers import Pa10Markers
 from pa10drake.systems.forward_kinematics import ForwardKinematics
+from pa10drake.systems.limit_markers import LimitMarkers
 
 
 class Pa10Display(Diagram):
@@ -19,8 +20,10 @@ class Pa10Display(Diagram):
         name: pa10disp
         input_ports:
         - th
+        - vel (optional)
         - target (optional)
         - closest_pair (optional)
+        - driver_state (optional)
         - query_object (with a shared model)
 
     ``th`` (7, rad) poses a PA10 drawn by Drake's MeshcatVisualizer in
@@ -35,13 +38,16 @@ class Pa10Display(Diagram):
     ``influence_distance``) as a line between the nearest points while
     within the influence distance (see Pa10Markers). The tool frame
     (``tool`` in the flange frame) is drawn as a triad and its point leaves
-    a fading trail.
+    a fading trail. ``vel`` (7, rad/s, the command reaching the arm) and
+    ``driver_state`` (pa10vel's) go to LimitMarkers: bands on the joints
+    held at a position limit (less ``held_margin``) or running at a speed
+    limit, a ring at the base for the driver's state.
     """
 
     def __init__(self, meshcat, *, base_in_world=IDENTITY_FRAME,
                  tool=IDENTITY_FRAME, prefix="pa10disp",
                  publish_period=1 / 64, model=None, safety_distance=20.0,
-                 influence_distance=100.0):
+                 influence_distance=100.0, held_margin=0.0):
         super().__init__()
         builder = DiagramBuilder()
         X_WB = transform_from_frame(base_in_world, "pa10disp base_in_world")
@@ -87,6 +93,14 @@ class Pa10Display(Diagram):
             builder.ExportInput(fk.GetInputPort("th"), "th")
         else:
             builder.ConnectInput(th, fk.GetInputPort("th"))
+        limits = builder.AddSystem(LimitMarkers(
+            meshcat, model.plant, model.scene_graph.model_inspector(),
+            prefix=prefix, held_margin=held_margin,
+            publish_period=2 * publish_period))
+        builder.ConnectInput("th", limits.GetInputPort("th"))
+        builder.ExportInput(limits.GetInputPort("vel"), "vel")
+        builder.ExportInput(limits.GetInputPort("driver_state"),
+                            "driver_state")
         builder.ExportInput(markers.GetInputPort("target"), "target")
         builder.ExportInput(markers.GetInputPort("closest_pair"),
                             "closest_pair")

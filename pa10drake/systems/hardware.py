@@ -26,6 +26,7 @@ class Pa10Hardware(Diagram):
         - th
         - ready
         - scaled
+        - driver_state
 
     Drake's pattern for real arms: this diagram only talks LCM; the driver
     process (``pa10drake driver``) owns the 1 ms loop and all safety.
@@ -36,8 +37,9 @@ class Pa10Hardware(Diagram):
     status receiver (``th``: latched measured angles; the driver's speed
     limits; readiness: ``ready`` is 1 while commands go out), the command
     sender (checks ``vel`` against the driver's limits, zero unless ready;
-    ``scaled`` is 1 when ``vel`` was scaled into them) and a publisher of ``PA10_COMMAND``
-    every ``command_period`` (default 5 ms).
+    ``scaled`` is 1 when ``vel`` was scaled into them) and a publisher of
+    ``PA10_COMMAND`` every ``command_period`` (default 5 ms).
+    ``driver_state`` is the receiver's [fresh, state, fault code].
 
     Pass ``lcm`` (a DrakeLcm) to share one LCM instance, or ``lcm_url``
     (default ttl=0: nothing leaves the host).
@@ -85,6 +87,8 @@ class Pa10Hardware(Diagram):
         builder.ExportOutput(receiver.GetOutputPort("th"), "th")
         builder.ExportOutput(receiver.GetOutputPort("ready"), "ready")
         builder.ExportOutput(sender.GetOutputPort("scaled"), "scaled")
+        builder.ExportOutput(receiver.GetOutputPort("driver_state"),
+                             "driver_state")
         builder.BuildInto(self)
         self.set_name("pa10vel")
         self._receiver = receiver

@@ -23,13 +23,16 @@ class Pa10StatusReceiver(LeafSystem):
         - th
         - velocity_limit
         - ready
+        - driver_state
 
     ``th`` (7, rad) are the measured angles of the latest status (the
     subscriber latches it). ``velocity_limit`` (7, rad/s) is what the driver
     reports it enforces. ``ready`` is 1 only while the status is fresh (a new
     one seen within ``stale_after`` seconds, checked every ``poll_period``)
     and the driver is RUNNING the session ``session_id``; the command sender
-    sends zero otherwise.
+    sends zero otherwise. ``driver_state`` (3) is [fresh (0/1), the driver's
+    state, its fault code] (lcmt_pa10_status constants; 0, 0, 0 before the
+    first status).
     """
 
     def __init__(self, *, session_id, poll_period=1e-3, stale_after=0.05):
@@ -53,6 +56,8 @@ class Pa10StatusReceiver(LeafSystem):
                 self.input_port_ticket(self._status.get_index())})
         self._ready = self.DeclareVectorOutputPort(
             "ready", 1, self._calc_ready)
+        self.DeclareVectorOutputPort("driver_state", 3,
+                                     self._calc_driver_state)
 
     def _message(self, context) -> lcmt_pa10_status:
         status = self._status.Eval(context)
@@ -82,6 +87,14 @@ class Pa10StatusReceiver(LeafSystem):
 
     def _calc_limit(self, context, output):
         output.SetFromVector(self._message(context).velocity_limit)
+
+    def _calc_driver_state(self, context, output):
+        status = self._status.Eval(context)
+        if status.num_joints != NUM_JOINTS:
+            output.SetFromVector([0.0, 0.0, 0.0])
+            return
+        output.SetFromVector([float(self.is_fresh(context)), status.state,
+                              status.fault_code])
 
     def _calc_ready(self, context, output):
         status = self._status.Eval(context)
