@@ -354,6 +354,39 @@ def test_replay_renders_the_arm_in_chromium(tmp_path):
     assert blue > ARM_SHOWN_PIXELS, f"only {blue} arm-blue pixels in the replay"
 
 
+def band_red_pixels(png):
+    """Pixels of a limit band's red (rgba 0.9 0.05 0.05, shaded); the arm
+    and its marks have none but the thin x axes of the triads."""
+    import matplotlib.image
+    image = matplotlib.image.imread(str(png))[..., :3]
+    r, g, b = image[..., 0], image[..., 1], image[..., 2]
+    return int(np.count_nonzero((r > 0.45) & (r > g + 0.3) & (r > b + 0.25)))
+
+
+@needs_chromium
+def test_a_joint_at_its_limit_shows_red_in_chromium(tmp_path):
+    # The page as it stands after E1 has been folded to its limit, and
+    # after the same run with E1 left alone: only the first shows the band.
+    shots = {}
+    for name, speed in (("held", 1.0), ("free", 0.0)):
+        meshcat = Meshcat()
+        scenario = LoadScenario()
+        scenario.mixer.cartesian = [0.0] * 6
+        scenario.mixer.joint = [1.0] * 7
+        scenario.joint_task = JointVelocities(
+            velocity=[0, 0, 0, speed, 0, 0, 0])
+        scenario.target.poses = []  # no target triad
+        Simulator(MakeRmrcDiagram(scenario, meshcat)).AdvanceTo(2.0)
+        page = tmp_path / f"{name}.html"
+        page.write_text(meshcat.StaticHtml())
+        shots[name] = screenshot_until(page.as_uri(), tmp_path / f"{name}.png",
+                                       shows_the_arm)
+        assert shows_the_arm(shots[name]), name
+    held, free = (band_red_pixels(shots[k]) for k in ("held", "free"))
+    print(f"band-red pixels: {held} with E1 at its limit, {free} without")
+    assert held > 100 and free < 20
+
+
 @needs_chromium
 def test_live_page_renders_the_arm_in_chromium(tmp_path):
     process = run_cli("sim", "--duration", "300")

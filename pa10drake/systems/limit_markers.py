@@ -19,12 +19,12 @@ LIMIT_TOLERANCE = np.deg2rad(0.1)
 # A command within this fraction of a speed limit runs at it (jinv scales
 # the whole command until the fastest joint is exactly at its limit).
 SPEED_TOLERANCE = 1e-6
-BAND_CLEARANCE = 0.012  # m beyond the housing's collision shape
-BAND_LENGTH = 0.05  # m along the joint axis
+BAND_CLEARANCE = 0.02  # m beyond the housing's collision shape
+BAND_LENGTH = 0.07  # m along the joint axis
 
 FREE, SPEED_LIMITED, AT_LIMIT = 0, 1, 2
-JOINT_COLOURS = {SPEED_LIMITED: Rgba(1.0, 0.65, 0.0, 0.75),
-                 AT_LIMIT: Rgba(0.9, 0.05, 0.05, 0.75)}
+JOINT_COLOURS = {SPEED_LIMITED: Rgba(1.0, 0.65, 0.0, 0.85),
+                 AT_LIMIT: Rgba(0.9, 0.05, 0.05, 0.85)}
 # The driver's state, as driver_state reads: [fresh, state, fault_code].
 DRIVER_OFF, DRIVER_RUNNING, DRIVER_STOPPING, DRIVER_REFUSING = range(4)
 DRIVER_COLOURS = {DRIVER_OFF: Rgba(0.5, 0.5, 0.5, 0.8),
