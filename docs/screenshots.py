@@ -1,0 +1,94 @@
+#!/usr/bin/env python3
+"""The README's pictures of the two teleoperation pages, controls open.
+
+Runs diagrams/joint_teleop.yaml and diagrams/pose_teleop.yaml in this
+process with a Meshcat of its own, opens each page in headless Chromium
+(through Playwright, on the system's `chromium`), opens the controls as a
+user would, moves the sliders and saves docs/joint_teleop.png and
+docs/pose_teleop.png. Needs `pip install playwright` (no browser download:
+it drives /usr/bin/chromium or CHROMIUM=path).
+
+    .venv/bin/python docs/screenshots.py
+"""
+
+import os
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
+
+from pa10drake.scenario import LoadScenario
+from pa10drake.station import MakeRmrcDiagram
+
+DOCS = Path(__file__).resolve().parent
+REPO = DOCS.parent
+
+
+def run_for(simulator, seconds, step=0.05):
+    """Advances ``simulator`` by ``seconds``, at about real time, so the
+    page keeps receiving the scene."""
+    end = simulator.get_context().get_time() + seconds
+    while simulator.get_context().get_time() < end - 1e-9:
+        start = time.monotonic()
+        simulator.AdvanceTo(simulator.get_context().get_time() + step)
+        time.sleep(max(0.0, step - (time.monotonic() - start)))
+
+
+def shoot(browser, scenario_file, moves, out):
+    """Opens the page of ``scenario_file``, the controls, applies ``moves``
+    (a function of meshcat and simulator) and saves a picture."""
+    meshcat = Meshcat()
+    # Closer than Meshcat's default view: the arm and its controls.
+    meshcat.SetCameraPose(np.array([1.9, -1.2, 1.1]),
+                          np.array([0.7, 0.3, 0.45]))
+    scenario = LoadScenario(str(REPO / "diagrams" / scenario_file))
+    simulator = Simulator(MakeRmrcDiagram(scenario, meshcat))
+    simulator.Initialize()
+    page = browser.new_page(viewport={"width": 1280, "height": 760})
+    page.goto(meshcat.web_url())
+    run_for(simulator, 1.0)
+    page.get_by_text("Open Controls").click()
+    moves(meshcat, simulator)
+    run_for(simulator, 0.5)
+    page.screenshot(path=str(out))
+    page.close()
+    print(f"wrote {out}")
+
+
+def joint_teleop(meshcat, simulator):
+    # E1 folded to its limit (a red band), W2 at its full speed (amber),
+    # then the fine sliders.
+    meshcat.SetSliderValue("E1 (rad/s)", 1.0)
+    meshcat.SetSliderValue("W2 (rad/s)", 6.28125)
+    run_for(simulator, 3.0)
+
+
+def pose_teleop(meshcat, simulator):
+    # The hand lowered toward the table and turned: the guard's closest
+    # pair shows while the tool nears the top.
+    z = meshcat.GetSliderValue("z (mm)")
+    meshcat.SetSliderValue("z (mm)", z - 180.0)
+    meshcat.SetSliderValue("yaw (deg)", meshcat.GetSliderValue("yaw (deg)")
+                           + 20.0)
+    run_for(simulator, 6.0)
+
+
+def main():
+    from playwright.sync_api import sync_playwright
+    chromium = os.environ.get("CHROMIUM") or shutil.which("chromium")
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(
+            executable_path=chromium, args=["--no-sandbox", "--disable-gpu"])
+        shoot(browser, "joint_teleop.yaml", joint_teleop,
+              DOCS / "joint_teleop.png")
+        shoot(browser, "pose_teleop.yaml", pose_teleop,
+              DOCS / "pose_teleop.png")
+        browser.close()
+
+
+if __name__ == "__main__":
+    main()
