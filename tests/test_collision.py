@@ -17,7 +17,8 @@ from emulated_driver import AddEmulatedDriver
 from pa10drake.scenario import (
     Box, DynamicArm, JointLimits, JointVelocities,
     KinematicArm, LoadScenario, Obstacle, Pose, Sphere)
-from pa10drake.station import MakeRmrcDiagram
+from pa10drake.frames import frame_from_transform
+from pa10drake.station import MakeRmrcDiagram, StartHandFrame
 
 TABLE_TOP_MM = 100.0
 SAFETY_MM = 20.0
@@ -212,6 +213,19 @@ def test_meshcat_draws_the_obstacles_and_the_closest_pair():
     ends = np.frombuffer(line["object"]["geometries"][0]["data"][
         "attributes"]["position"]["array"].data, dtype=np.float32)
     np.testing.assert_allclose(ends * 1000.0, closest[1:], atol=0.01)
+    # Lifted off the table the red clears: the nearest pair is then the
+    # tool beside the W1 housing, 25 mm apart, drawn orange.
+    move = diagram.GetSubsystemByName("move")
+    move.com_move(move.GetMyMutableContextFromRoot(
+        simulator.get_mutable_context()), frame_from_transform(
+            StartHandFrame(scenario)))
+    simulator.AdvanceTo(8.0)
+    closest = guard.GetOutputPort("closest_pair").Eval(
+        guard.GetMyContextFromRoot(simulator.get_context()))
+    assert closest[0] > SAFETY_MM + 1.0
+    line = msgpack.unpackb(meshcat._GetPackedObject(
+        "pa10disp/closest_pair/line"))
+    assert line["object"]["materials"][0]["color"] == 0xFF9900  # orange
 
     unguarded = Meshcat()
     scenario.collision = None

@@ -21,8 +21,10 @@ from pa10drake.frames import frame_from_transform
 from pa10drake.station import MakeModel, MakeRmrcDiagram, StartHandFrame
 from pa10drake.systems import (
     SPEC_DEFAULT_CHANNEL, Pa10Display, PoseSliders, VelocitySliders)
+from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.systems.limit_markers import (
-    AT_LIMIT, JOINT_COLOURS, SPEED_LIMITED)
+    AT_LIMIT, DRIVER_COLOURS, DRIVER_OFF, DRIVER_REFUSING, DRIVER_RUNNING,
+    DRIVER_STOPPING, JOINT_COLOURS, SPEED_LIMITED, DriverState)
 
 needs_chromium = pytest.mark.skipif(
     chromium() is None and not os.environ.get("CI"),
@@ -288,6 +290,24 @@ def test_the_arm_shows_joints_held_at_a_limit_or_at_a_speed_limit(meshcat):
         assert not band(meshcat, name)[0], name
     assert not band(meshcat, "driver")[0]  # no driver in a simulation
     meshcat.Delete()
+
+
+def test_driver_states_map_to_the_ring_colours():
+    Status = lcmt_pa10_status
+    cases = [([0, Status.RUNNING, 0], DRIVER_OFF),  # stale status
+             ([1, Status.WAITING, 0], DRIVER_OFF),
+             ([1, Status.IDLE, 0], DRIVER_OFF),
+             ([1, Status.RUNNING, 0], DRIVER_RUNNING),
+             ([1, Status.STOPPING, 0], DRIVER_STOPPING),
+             ([1, Status.RUNNING, Status.REJECTED_NOT_FINITE],
+              DRIVER_REFUSING),
+             ([1, Status.FAULT, Status.REJECTED_DRIVER_FAULT],
+              DRIVER_REFUSING)]
+    for driver_state, expected in cases:
+        assert DriverState(driver_state) == expected, driver_state
+    assert len({str(DRIVER_COLOURS[state]) for state in
+                (DRIVER_OFF, DRIVER_RUNNING, DRIVER_STOPPING,
+                 DRIVER_REFUSING)}) == 4
 
 
 def test_teleop_needs_meshcat():
