@@ -79,7 +79,7 @@ class LimitMarkers(LeafSystem):
     it at its position limit (less ``held_margin``, rad: jinv's joint-limit
     margin when it keeps to them). With ``driver_state`` ([fresh, state,
     fault_code] from pa10vel) connected, a ring around the base
-    (``prefix``/limits/driver) shows the driver: green running our session,
+    (``prefix``/limits/driver) shows the driver: green running a session,
     amber stopping, red refusing commands (the last one refused, or a
     latched fault), grey not running (no fresh status, waiting or idle).
     Drawn in a periodic publish event; a band's colour is sent only when its
