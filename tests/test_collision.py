@@ -212,7 +212,8 @@ def test_meshcat_draws_the_obstacles_and_the_closest_pair():
     assert colour == 0xE50000  # red: held at the safety distance
     ends = np.frombuffer(line["object"]["geometries"][0]["data"][
         "attributes"]["position"]["array"].data, dtype=np.float32)
-    np.testing.assert_allclose(ends * 1000.0, closest[1:], atol=0.01)
+    # Redrawn when an end moves by more than 0.5 mm.
+    np.testing.assert_allclose(ends * 1000.0, closest[1:], atol=0.5)
     # Lifted off the table the red clears: the nearest pair is then the
     # tool beside the W1 housing, 25 mm apart, drawn orange.
     move = diagram.GetSubsystemByName("move")

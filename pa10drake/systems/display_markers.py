@@ -79,6 +79,7 @@ class Pa10Markers(LeafSystem):
         self._segment_seconds = float(segment_seconds)
         self._trail = []
         self._trail_start = 0.0
+        self._closest_drawn = (None, None, None)
         self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._draw)
         self.DeclareInitializationPublishEvent(self._start)
         AddTriad(meshcat, f"{prefix}/tool", length=0.08, radius=0.003)
@@ -94,6 +95,7 @@ class Pa10Markers(LeafSystem):
             self._meshcat.Delete(f"{self._prefix}/trail/{k}")
         self._trail = []
         self._trail_start = context.get_time()
+        self._closest_drawn = (None, None, None)  # shown, colour, ends
         self._draw(context)
 
     def _draw(self, context):
@@ -115,22 +117,32 @@ class Pa10Markers(LeafSystem):
         self._draw_closest_pair(t, context)
 
     def _draw_closest_pair(self, t, context):
+        # Sent only when it changes (shown, colour, an end moved by more
+        # than 0.5 mm): a new browser gets the whole scene, and a line
+        # redrawn at every publish would crowd the websocket.
         path = f"{self._prefix}/closest_pair"
         shown = self._closest_pair.HasValue(context)
         if shown:
             closest = self._closest_pair.Eval(context)
             shown = closest[0] < self._influence
-        self._meshcat.SetProperty(path, "visible", bool(shown), t)
+        drawn_shown, drawn_colour, drawn_ends = self._closest_drawn
+        if shown != drawn_shown:
+            self._meshcat.SetProperty(path, "visible", bool(shown), t)
         if not shown:
+            self._closest_drawn = (False, drawn_colour, drawn_ends)
             return
         ends = closest[1:].reshape(2, 3) / MM_PER_M
         colour = (_HELD_COLOUR if closest[0] <= self._safety + 1.0
                   else _NEAR_COLOUR)
-        self._meshcat.SetLine(f"{path}/line", ends.T, line_width=4.0,
-                              rgba=colour)
-        for end, point in zip("ab", ends):
-            self._meshcat.SetTransform(f"{path}/{end}", RigidTransform(point),
-                                       t)
+        if (colour is not drawn_colour or drawn_ends is None
+                or np.abs(ends - drawn_ends).max() > 5e-4):
+            self._meshcat.SetLine(f"{path}/line", ends.T, line_width=4.0,
+                                  rgba=colour)
+            for end, point in zip("ab", ends):
+                self._meshcat.SetTransform(f"{path}/{end}",
+                                           RigidTransform(point), t)
+            drawn_colour, drawn_ends = colour, ends
+        self._closest_drawn = (True, drawn_colour, drawn_ends)
 
     def _extend_trail(self, t, p_WT):
         segment = int((t - self._trail_start) / self._segment_seconds)
