@@ -281,6 +281,21 @@ done:
 }
 
 /* compose_frame(T, frame_in, out): out = T ∘ frame_in. */
+/* out = a ∘ b, frames of 12 values. */
+static void compose(const double *a, const double *b, double *out)
+{
+    double f[12];
+    for (int r = 0; r < 3; ++r) {
+        for (int c = 0; c < 3; ++c) {
+            f[3 * r + c] = a[3 * r] * b[c] + a[3 * r + 1] * b[3 + c] +
+                           a[3 * r + 2] * b[6 + c];
+        }
+        f[9 + r] = a[3 * r] * b[9] + a[3 * r + 1] * b[10] +
+                   a[3 * r + 2] * b[11] + a[9 + r];
+    }
+    memcpy(out, f, sizeof f);
+}
+
 static PyObject *compose_frame(PyObject *self, PyObject *const *args,
                                Py_ssize_t nargs)
 {
@@ -293,16 +308,7 @@ static PyObject *compose_frame(PyObject *self, PyObject *const *args,
     const double *in = T ? vector(args[1], &b[1], 0, 12, "in", NULL) : NULL;
     double *out = in ? vector(args[2], &b[2], 1, 12, "out", NULL) : NULL;
     if (out != NULL) {
-        double f[12];
-        for (int r = 0; r < 3; ++r) {
-            for (int c = 0; c < 3; ++c) {
-                f[3 * r + c] = T[3 * r] * in[c] + T[3 * r + 1] * in[3 + c] +
-                               T[3 * r + 2] * in[6 + c];
-            }
-            f[9 + r] = T[3 * r] * in[9] + T[3 * r + 1] * in[10] +
-                       T[3 * r + 2] * in[11] + T[9 + r];
-        }
-        memcpy(out, f, sizeof f);
+        compose(T, in, out);
         Py_INCREF(Py_None);
         result = Py_None;
     }
@@ -1201,21 +1207,6 @@ enum {
     PAIR_SIDE = 16,    /* joint (-1: none), X_CG (12), witness in G (3) */
     PAIR_VALUES = 4 + 2 * PAIR_SIDE,
 };
-
-/* out = a ∘ b, frames of 12 values. */
-static void compose(const double *a, const double *b, double *out)
-{
-    double f[12];
-    for (int r = 0; r < 3; ++r) {
-        for (int c = 0; c < 3; ++c) {
-            f[3 * r + c] = a[3 * r] * b[c] + a[3 * r + 1] * b[3 + c] +
-                           a[3 * r + 2] * b[6 + c];
-        }
-        f[9 + r] = a[3 * r] * b[9] + a[3 * r + 1] * b[10] +
-                   a[3 * r + 2] * b[11] + a[9 + r];
-    }
-    memcpy(out, f, sizeof f);
-}
 
 static void transform_point(const double *X, const double *p, double *out)
 {

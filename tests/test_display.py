@@ -49,6 +49,13 @@ def click(meshcat, button):
         b"\x82\xa4type\xa6button\xa4name" + bytes([0xa0 | len(name)]) + name)
 
 
+def wait_for_clicks(meshcat, button, count):
+    deadline = time.monotonic() + 5
+    while (meshcat.GetButtonClicks(button) < count
+           and time.monotonic() < deadline):
+        time.sleep(0.01)
+
+
 def test_sliders_default_channels(meshcat):
     sliders = VelocitySliders(meshcat)
     assert sliders.get_name() == "slider"
@@ -73,9 +80,7 @@ def test_sliders_values_reach_out_and_stop_zeroes(meshcat):
     np.testing.assert_allclose(out.Eval(context),
                                [1.0, 0, 0, 1.5, 0, 0, -3.0])
     click(meshcat, "stop")
-    deadline = time.monotonic() + 5
-    while meshcat.GetButtonClicks("stop") < 1 and time.monotonic() < deadline:
-        time.sleep(0.01)
+    wait_for_clicks(meshcat, "stop", 1)
     simulator.AdvanceTo(0.02)
     np.testing.assert_array_equal(out.Eval(context), np.zeros(7))
     simulator.AdvanceTo(0.2)
@@ -85,13 +90,6 @@ def test_sliders_values_reach_out_and_stop_zeroes(meshcat):
     simulator.AdvanceTo(0.25)
     np.testing.assert_allclose(out.Eval(context), [0, 0, 0, 0, 0.5, 0, 0])
     meshcat.DeleteAddedControls()
-
-
-def wait_for_clicks(meshcat, button, count):
-    deadline = time.monotonic() + 5
-    while (meshcat.GetButtonClicks(button) < count
-           and time.monotonic() < deadline):
-        time.sleep(0.01)
 
 
 def test_fine_sliders_range_an_eighth_of_the_limits_in_exact_steps(meshcat):
@@ -198,9 +196,7 @@ def test_pose_sliders_start_at_the_frame_follow_the_sliders_and_go_home(
     np.testing.assert_allclose(moved[:9], expected.reshape(-1),
                                atol=np.deg2rad(0.1))
     click(meshcat, "home")
-    deadline = time.monotonic() + 5
-    while meshcat.GetButtonClicks("home") < 1 and time.monotonic() < deadline:
-        time.sleep(0.01)
+    wait_for_clicks(meshcat, "home", 1)
     simulator.AdvanceTo(0.02)
     np.testing.assert_allclose(frame.Eval(context)[9:], start[9:], atol=0.05)
     simulator.AdvanceTo(0.2)
