@@ -81,19 +81,27 @@ def test_plant_matches_dh_table_at_random_poses():
         assert rotation_angle(X.rotation().matrix().T @ T[:3, :3]) < 1e-9
 
 
-def test_model_loads_from_an_installed_wheel(tmp_path):
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory):
+    """The wheel pip builds of this checkout with this Python."""
     # Built from a copy: pip builds in the source tree, and the checkout may
     # be in use by another run (CI tests two Pythons at once).
-    source = tmp_path / "source"
+    tmp = tmp_path_factory.mktemp("wheel")
+    source = tmp / "source"
     shutil.copytree(REPO, source, ignore=shutil.ignore_patterns(
         ".git", ".venv*", "build", "*.egg-info", "*.so", "__pycache__",
-        ".hypothesis", ".pytest_cache", "out"))
-    wheel_dir = tmp_path / "wheel"
+        ".hypothesis", ".pytest_cache", "out", ".ci-logs"))
     subprocess.run(
         [sys.executable, "-m", "pip", "wheel", "--no-deps", "--quiet",
-         "-w", str(wheel_dir), str(source)],
+         "-w", str(tmp), str(source)],
         check=True)
-    (wheel,) = wheel_dir.glob("pa10drake-*.whl")
+    (built,) = tmp.glob("pa10drake-*.whl")
+    return built
+
+
+def test_model_loads_from_an_installed_wheel(wheel, tmp_path):
+    # One wheel for every supported CPython: the kernels use the stable ABI.
+    assert "-cp311-abi3-" in wheel.name
     site = tmp_path / "site"
     with zipfile.ZipFile(wheel) as archive:
         names = archive.namelist()
@@ -103,8 +111,7 @@ def test_model_loads_from_an_installed_wheel(tmp_path):
                        "lcmtypes/lcmt_pa10_status.py"):
             assert f"pa10drake/{module}" in names
         # The compiled per-step arithmetic is in the wheel.
-        assert any(n.startswith("pa10drake/_kernels.") and n.endswith(".so")
-                   for n in names)
+        assert "pa10drake/_kernels.abi3.so" in names
         archive.extractall(site)
     script = (
         "import pa10drake, pa10drake.pa10 as m, pa10drake._kernels as k;"
@@ -119,6 +126,58 @@ def test_model_loads_from_an_installed_wheel(tmp_path):
     assert out[1] == str(site / "pa10drake" / "models" / "pa10.urdf")
     assert out[2] == "7"
     assert out[3].startswith(str(site)) and out[4] == "True"
+
+
+def python_paths(python):
+    """(version, purelib) of another interpreter."""
+    out = subprocess.run(
+        [str(python), "-c", "import sys, sysconfig; print(sys.version.split()[0]);"
+         "print(sysconfig.get_paths()['purelib'])"],
+        check=True, capture_output=True, text=True).stdout.split()
+    return out[0], Path(out[1])
+
+
+@pytest.mark.skipif(not (os.environ.get("PA10_OTHER_PYTHON")
+                         or os.environ.get("CI")),
+                    reason="PA10_OTHER_PYTHON (another supported Python with "
+                           "Drake, as CI sets) not given")
+def test_wheel_built_here_runs_the_loop_on_another_python(wheel, tmp_path):
+    """The wheel this Python built, installed into a fresh venv of another
+    CPython (CI: 3.13 and 3.11, each the other's) with no compiler on hand,
+    runs the default tour the same as this Python does."""
+    other = Path(os.environ["PA10_OTHER_PYTHON"])
+    version, other_site = python_paths(other)
+    assert version.split(".")[:2] != [str(v) for v in sys.version_info[:2]]
+    fresh = tmp_path / "fresh"
+    subprocess.run([str(other), "-m", "venv", str(fresh)], check=True)
+    no_compiler = dict(os.environ, CC="/bin/false", CXX="/bin/false")
+    subprocess.run(
+        [str(fresh / "bin" / "python"), "-m", "pip", "install", "--quiet",
+         "--no-deps", "--no-index", "--only-binary=:all:", str(wheel)],
+        check=True, env=no_compiler)
+    # Drake, numpy, lcm and the rest from the other Python's own venv (saves
+    # a download of Drake); pa10drake itself only from the wheel.
+    _, fresh_site = python_paths(fresh / "bin" / "python")
+    (fresh_site / "dependencies.pth").write_text(f"{other_site}\n")
+    where = subprocess.run(
+        [str(fresh / "bin" / "python"), "-c",
+         "import pa10drake._kernels as k, sys; print(k.__file__); "
+         "print(sys.version.split()[0])"],
+        cwd=tmp_path, check=True, capture_output=True, text=True,
+        env=no_compiler).stdout.split()
+    assert where == [str(fresh_site / "pa10drake" / "_kernels.abi3.so"),
+                     version]
+    logs = {}
+    for name, command in (("other", [str(fresh / "bin" / "pa10drake")]),
+                          ("here", [sys.executable, "-m", "pa10drake.cli"])):
+        logs[name] = tmp_path / f"{name}.npz"
+        subprocess.run(command + ["sim", "--no-meshcat", "--duration", "2",
+                                  "--log", str(logs[name])],
+                       cwd=tmp_path, check=True, env=no_compiler)
+    other_run, here_run = (np.load(logs[n]) for n in ("other", "here"))
+    moved = np.abs(here_run["th"][-1] - here_run["th"][0]).max()
+    assert moved > 0.05
+    np.testing.assert_allclose(other_run["th"], here_run["th"], atol=1e-9)
 
 
 def test_model_file_is_in_the_checkout():
