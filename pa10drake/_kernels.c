@@ -1198,15 +1198,20 @@ done:
     return result;
 }
 
-/* predicate(values) -> bool, for one vector argument. */
 /* ------------------------------------------------------------------------ */
-/* Collision guard: velocity-damper rows of signed-distance pairs.            */
+/* Collision guard: signed distances of the checked pairs and the velocity-  */
+/* damper rows on their rates.                                               */
+/*                                                                           */
+/* Every arm shape is a capsule (a segment swept by a ball), so each pair is */
+/* a segment or point (radius r) against a segment or point, a box or a      */
+/* cylinder. Lengths here are in metres, as Drake's; results in mm.          */
 
 enum {
-    CHAIN_JOINT = 27,  /* X_PF (12), axis in F (3), X_MC (12) */
-    PAIR_SIDE = 16,    /* joint (-1: none), X_CG (12), witness in G (3) */
-    PAIR_VALUES = 4 + 2 * PAIR_SIDE,
+    CHAIN_JOINT = 27,   /* X_PF (12), axis in F (3), X_MC (12) */
+    SHAPE_VALUES = 17,  /* carrier joint (-1: none), X (12), kind, a, b, c */
+    WITNESS_VALUES = 8, /* pair, d, p_A (3), p_B (3) */
 };
+enum { SHAPE_SPHERE, SHAPE_CAPSULE, SHAPE_BOX, SHAPE_CYLINDER };
 
 static void transform_point(const double *X, const double *p, double *out)
 {
@@ -1218,100 +1223,448 @@ static void transform_point(const double *X, const double *p, double *out)
     memcpy(out, v, sizeof v);
 }
 
-/* n doubles of obj's attribute name (a float64 array) into dst. */
-static int read_attribute(PyObject *obj, PyObject *name, double *dst,
-                          Py_ssize_t n)
+/* p in X's frame: Xᵀ (p − origin). */
+static void inverse_transform_point(const double *X, const double *p,
+                                    double *out)
 {
-    PyObject *value = PyObject_GetAttr(obj, name);
-    if (value == NULL) {
-        return -1;
+    double d[3] = {p[0] - X[9], p[1] - X[10], p[2] - X[11]};
+    for (int c = 0; c < 3; ++c) {
+        out[c] = X[c] * d[0] + X[3 + c] * d[1] + X[6 + c] * d[2];
     }
-    Buffer b[1] = {{{0}}};
-    const double *x = vector(value, &b[0], 0, n, PyUnicode_AsUTF8AndSize(
-        name, NULL), NULL);
-    if (x != NULL) {
-        memcpy(dst, x, (size_t)n * sizeof(double));
-    }
-    release(b, 1);
-    Py_DECREF(value);
-    return x != NULL ? 0 : -1;
 }
 
-/* One side of a pair: the geometry's row from geometries (keyed by the
- * pair's id attribute), then the witness point attribute. */
-static int read_side(PyObject *pair, PyObject *id_name, PyObject *point_name,
-                     PyObject *geometries, double *side)
+static void rotate(const double *X, const double *v, double *out)
 {
-    PyObject *id = PyObject_GetAttr(pair, id_name);
-    if (id == NULL) {
-        return -1;
+    double w[3];
+    for (int r = 0; r < 3; ++r) {
+        w[r] = X[3 * r] * v[0] + X[3 * r + 1] * v[1] + X[3 * r + 2] * v[2];
     }
-    PyObject *known = PyDict_GetItemWithError(geometries, id);
-    if (known == NULL) {
-        if (!PyErr_Occurred()) {
-            PyErr_SetObject(PyExc_KeyError, id);
-        }
-        Py_DECREF(id);
-        return -1;
-    }
-    Py_DECREF(id);
-    Buffer b[1] = {{{0}}};
-    const double *row = vector(known, &b[0], 0, 13, "geometry row", NULL);
-    if (row != NULL) {
-        memcpy(side, row, 13 * sizeof(double));
-    }
-    release(b, 1);
-    if (row == NULL) {
-        return -1;
-    }
-    /* A side no joint moves adds nothing: its witness point is not read. */
-    return side[0] < 0 ? 0 : read_attribute(pair, point_name, side + 13, 3);
+    memcpy(out, w, sizeof w);
 }
 
-static PyObject *pair_names[6];
-
-/* damper_rows(chain, th, pairs, geometries, safety, rate, vel, rows_out)
- *   -> (violated, min_distance, nearest)
- * chain: per joint of a serial chain (n × CHAIN_JOINT): the joint's parent
- * frame F in the previous joint's child body (the first: in the world), its
- * unit axis in F, and the child body in the joint's child frame M. pairs:
- * SignedDistancePair objects (distance, nhat_BA_W, id_A, p_ACa, id_B,
- * p_BCb, in m); geometries: GeometryId -> 13 values, the joint whose child
- * body carries the geometry (-1: none moves it) and the geometry's pose in
- * that body. Row i of rows_out (k × (n+1)) is [−(d − safety) · rate,
- * ∂ḋ/∂q̇] in mm/s and mm per rad: ḋ = n̂ · (v_A − v_B), a point p on the
- * child body of joint j moving at Σ_{i ≤ j} a_i × (p − o_i) q̇_i. Returns
- * how many rows some joint moves (|row| > 1e-6) whose rate at vel (n) is
- * below the bound by more than 1e-9, the smallest distance (mm) and the
- * index of its pair (-1 and infinity without pairs). */
-static PyObject *damper_rows(PyObject *self, PyObject *const *args,
-                             Py_ssize_t nargs)
+static double dot3(const double *a, const double *b)
 {
-    if (check_count(nargs, 8, "damper_rows") < 0) {
-        return NULL;
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2];
+}
+
+static double clamp01(double x)
+{
+    return x < 0.0 ? 0.0 : (x > 1.0 ? 1.0 : x);
+}
+
+/* A unit vector normal to u (which need not be unit; any if u is zero). */
+static void any_normal(const double *u, double *n)
+{
+    double helper[3] = {1, 0, 0};
+    if (fabs(u[0]) > 0.6 * sqrt(dot3(u, u))) {
+        helper[0] = 0;
+        helper[1] = 1;
     }
-    if (pair_names[0] == NULL) {
-        const char *names[6] = {"distance", "nhat_BA_W", "id_A", "p_ACa",
-                                "id_B", "p_BCb"};
-        for (int i = 0; i < 6; ++i) {
-            pair_names[i] = PyUnicode_InternFromString(names[i]);
-            if (pair_names[i] == NULL) {
-                return NULL;
+    n[0] = u[1] * helper[2] - u[2] * helper[1];
+    n[1] = u[2] * helper[0] - u[0] * helper[2];
+    n[2] = u[0] * helper[1] - u[1] * helper[0];
+    double length = sqrt(dot3(n, n));
+    if (length == 0.0) {
+        n[0] = 0;
+        n[1] = 0;
+        n[2] = 1;
+        return;
+    }
+    for (int i = 0; i < 3; ++i) {
+        n[i] /= length;
+    }
+}
+
+/* The closest points c1 on p1 + s d1 and c2 on p2 + t d2, s, t in [0, 1]
+ * (Ericson, Real-Time Collision Detection, 5.1.9). */
+static void closest_on_segments(const double *p1, const double *d1,
+                                const double *p2, const double *d2,
+                                double *c1, double *c2)
+{
+    const double tiny = 1e-24;
+    double r[3] = {p1[0] - p2[0], p1[1] - p2[1], p1[2] - p2[2]};
+    double a = dot3(d1, d1), e = dot3(d2, d2), f = dot3(d2, r);
+    double s = 0.0, t = 0.0;
+    if (a <= tiny && e <= tiny) {
+        /* two points */
+    } else if (a <= tiny) {
+        t = clamp01(f / e);
+    } else {
+        double c = dot3(d1, r);
+        if (e <= tiny) {
+            s = clamp01(-c / a);
+        } else {
+            double b = dot3(d1, d2), denominator = a * e - b * b;
+            s = denominator > 0.0 ? clamp01((b * f - c * e) / denominator)
+                                  : 0.0;
+            t = (b * s + f) / e;
+            if (t < 0.0) {
+                t = 0.0;
+                s = clamp01(-c / a);
+            } else if (t > 1.0) {
+                t = 1.0;
+                s = clamp01((b - c) / a);
             }
         }
     }
-    Buffer b[4] = {{{0}}};
-    PyObject *result = NULL;
-    Py_ssize_t chain_size = 0;
-    PyObject *geometries = args[3];
-    double safety = PyFloat_AsDouble(args[4]);
-    double rate = PyFloat_AsDouble(args[5]);
-    Py_ssize_t k = PySequence_Size(args[2]);
-    if (PyErr_Occurred()) {
+    for (int i = 0; i < 3; ++i) {
+        c1[i] = p1[i] + s * d1[i];
+        c2[i] = p2[i] + t * d2[i];
+    }
+}
+
+/* Squared distance from p0 + t u (t in [lo, hi]) to the box |x_i| <= h_i,
+ * on a piece where each coordinate keeps its side: minimised in closed
+ * form; the best t into *t_best when it improves *best. */
+static void box_piece(const double *p0, const double *u, const double *h,
+                      double lo, double hi, double *best, double *t_best)
+{
+    double mid = 0.5 * (lo + hi), uu = 0.0, uw = 0.0;
+    double w[3], side[3];
+    for (int i = 0; i < 3; ++i) {
+        double x = p0[i] + mid * u[i];
+        side[i] = x > h[i] ? 1.0 : (x < -h[i] ? -1.0 : 0.0);
+        w[i] = p0[i] - side[i] * h[i];
+        if (side[i] != 0.0) {
+            uu += u[i] * u[i];
+            uw += u[i] * w[i];
+        }
+    }
+    double t = uu > 0.0 ? -uw / uu : lo;
+    t = t < lo ? lo : (t > hi ? hi : t);
+    double g = 0.0;
+    for (int i = 0; i < 3; ++i) {
+        if (side[i] != 0.0) {
+            double v = w[i] + t * u[i];
+            g += v * v;
+        }
+    }
+    if (g < *best) {
+        *best = g;
+        *t_best = t;
+    }
+}
+
+/* The deepest point's signed distance max_i(|x_i| − h_i) at p0 + t u. */
+static double box_depth(const double *p0, const double *u, const double *h,
+                        double t)
+{
+    double deepest = -INFINITY;
+    for (int i = 0; i < 3; ++i) {
+        deepest = fmax(deepest, fabs(p0[i] + t * u[i]) - h[i]);
+    }
+    return deepest;
+}
+
+/* Segment p0 + t u, t in [0, 1] (the box's frame) against the box |x| <= h:
+ * the segment's point c and the box's q nearest each other, the normal n
+ * from the box toward the segment; returns the signed distance (the
+ * deepest point's depth when they cross). */
+static double segment_box(const double *p0, const double *u, const double *h,
+                          double *c, double *q, double *n)
+{
+    /* The squared distance is convex and quadratic between the t where a
+     * coordinate crosses a face's plane. */
+    double breaks[8] = {0.0, 1.0};
+    int count = 2;
+    for (int i = 0; i < 3; ++i) {
+        if (u[i] == 0.0) {
+            continue;
+        }
+        for (int sign = -1; sign <= 1; sign += 2) {
+            double t = (sign * h[i] - p0[i]) / u[i];
+            if (t > 0.0 && t < 1.0) {
+                breaks[count++] = t;
+            }
+        }
+    }
+    for (int i = 1; i < count; ++i) {  /* insertion sort of <= 8 values */
+        for (int j = i; j > 0 && breaks[j] < breaks[j - 1]; --j) {
+            double swap = breaks[j];
+            breaks[j] = breaks[j - 1];
+            breaks[j - 1] = swap;
+        }
+    }
+    double best = INFINITY, t_best = 0.0;
+    for (int i = 0; i + 1 < count; ++i) {
+        box_piece(p0, u, h, breaks[i], breaks[i + 1], &best, &t_best);
+    }
+    if (sqrt(best) > 1e-12) {
+        double length = sqrt(best);
+        for (int i = 0; i < 3; ++i) {
+            c[i] = p0[i] + t_best * u[i];
+            q[i] = c[i] > h[i] ? h[i] : (c[i] < -h[i] ? -h[i] : c[i]);
+            n[i] = (c[i] - q[i]) / length;
+        }
+        return length;
+    }
+    /* Crossing: the deepest point, where the convex piecewise-linear depth
+     * is least: at an end or where two of ±x_i(t) − h_i meet. */
+    double t_deep = 0.0, deepest = box_depth(p0, u, h, 0.0);
+    double at_end = box_depth(p0, u, h, 1.0);
+    if (at_end < deepest) {
+        deepest = at_end;
+        t_deep = 1.0;
+    }
+    for (int k = 0; k < 6; ++k) {
+        for (int l = k + 1; l < 6; ++l) {
+            int i = k / 2, j = l / 2;
+            double si = k % 2 ? -1.0 : 1.0, sj = l % 2 ? -1.0 : 1.0;
+            double slope = si * u[i] - sj * u[j];
+            if (slope == 0.0) {
+                continue;
+            }
+            double t = (sj * p0[j] - si * p0[i] + h[i] - h[j]) / slope;
+            if (t > 0.0 && t < 1.0) {
+                double depth = box_depth(p0, u, h, t);
+                if (depth < deepest) {
+                    deepest = depth;
+                    t_deep = t;
+                }
+            }
+        }
+    }
+    int face = 0;
+    double most = -INFINITY;
+    for (int i = 0; i < 3; ++i) {
+        c[i] = p0[i] + t_deep * u[i];
+        if (fabs(c[i]) - h[i] > most) {
+            most = fabs(c[i]) - h[i];
+            face = i;
+        }
+    }
+    memcpy(q, c, 3 * sizeof(double));
+    double sign = c[face] < 0.0 ? -1.0 : 1.0;
+    q[face] = sign * h[face];
+    n[0] = n[1] = n[2] = 0.0;
+    n[face] = sign;
+    return deepest;
+}
+
+/* Point x against the solid cylinder rho <= radius, |z| <= half (its frame):
+ * the signed distance, the nearest surface point q and the outward normal
+ * n there. */
+static double point_cylinder(const double *x, double radius, double half,
+                             double *q, double *n)
+{
+    double rho = hypot(x[0], x[1]);
+    double radial[2] = {1.0, 0.0};
+    if (rho > 0.0) {
+        radial[0] = x[0] / rho;
+        radial[1] = x[1] / rho;
+    }
+    double side = rho - radius, cap = fabs(x[2]) - half;
+    double up = x[2] < 0.0 ? -1.0 : 1.0;
+    if (side > 0.0 || cap > 0.0) {
+        double r = fmin(rho, radius), z = fmax(-half, fmin(half, x[2]));
+        q[0] = r * radial[0];
+        q[1] = r * radial[1];
+        q[2] = z;
+        double d[3] = {x[0] - q[0], x[1] - q[1], x[2] - q[2]};
+        double length = sqrt(dot3(d, d));
+        for (int i = 0; i < 3; ++i) {
+            n[i] = d[i] / length;
+        }
+        return length;
+    }
+    if (side > cap) {
+        q[0] = radius * radial[0];
+        q[1] = radius * radial[1];
+        q[2] = x[2];
+        n[0] = radial[0];
+        n[1] = radial[1];
+        n[2] = 0.0;
+        return side;
+    }
+    q[0] = x[0];
+    q[1] = x[1];
+    q[2] = up * half;
+    n[0] = n[1] = 0.0;
+    n[2] = up;
+    return cap;
+}
+
+/* Segment p0 + t u against the cylinder (its frame): the signed distance of
+ * a point is convex along the segment; golden-section search for its
+ * least value. */
+static double segment_cylinder(const double *p0, const double *u,
+                               double radius, double half, double *c,
+                               double *q, double *n)
+{
+    const double ratio = 0.6180339887498949;
+    double lo = 0.0, hi = 1.0, x[3];
+    double t1 = hi - ratio * (hi - lo), t2 = lo + ratio * (hi - lo);
+    double f1, f2;
+    for (int i = 0; i < 3; ++i) {
+        x[i] = p0[i] + t1 * u[i];
+    }
+    f1 = point_cylinder(x, radius, half, q, n);
+    for (int i = 0; i < 3; ++i) {
+        x[i] = p0[i] + t2 * u[i];
+    }
+    f2 = point_cylinder(x, radius, half, q, n);
+    while (hi - lo > 1e-12) {
+        if (f1 <= f2) {
+            hi = t2;
+            t2 = t1;
+            f2 = f1;
+            t1 = hi - ratio * (hi - lo);
+            for (int i = 0; i < 3; ++i) {
+                x[i] = p0[i] + t1 * u[i];
+            }
+            f1 = point_cylinder(x, radius, half, q, n);
+        } else {
+            lo = t1;
+            t1 = t2;
+            f1 = f2;
+            t2 = lo + ratio * (hi - lo);
+            for (int i = 0; i < 3; ++i) {
+                x[i] = p0[i] + t2 * u[i];
+            }
+            f2 = point_cylinder(x, radius, half, q, n);
+        }
+    }
+    double t = 0.5 * (lo + hi), best = INFINITY;
+    const double candidates[3] = {0.0, t, 1.0};
+    for (int k = 0; k < 3; ++k) {
+        double qk[3], nk[3], xk[3];
+        for (int i = 0; i < 3; ++i) {
+            xk[i] = p0[i] + candidates[k] * u[i];
+        }
+        double f = point_cylinder(xk, radius, half, qk, nk);
+        if (f < best) {
+            best = f;
+            memcpy(c, xk, sizeof xk);
+            memcpy(q, qk, sizeof qk);
+            memcpy(n, nk, sizeof nk);
+        }
+    }
+    return best;
+}
+
+/* A shape posed in the world: X_WG and, for a sphere or capsule, its core
+ * segment start + t·axis and radius. */
+typedef struct {
+    const double *values;  /* the SHAPE_VALUES row */
+    double X[12];
+    double start[3], axis[3];
+    double radius;        /* of the core's ball; bounding radius otherwise */
+    double bound;         /* a ball about X's origin enclosing the shape */
+} Posed;
+
+static void pose_shape(const double *values, const double (*body)[12],
+                       Posed *s)
+{
+    s->values = values;
+    int carrier = (int)values[0];
+    if (carrier >= 0) {
+        compose(body[carrier], values + 1, s->X);
+    } else {
+        memcpy(s->X, values + 1, sizeof s->X);
+    }
+    int kind = (int)values[13];
+    double a = values[14], b = values[15], c = values[16];
+    double half = kind == SHAPE_CAPSULE ? b : 0.0;
+    for (int i = 0; i < 3; ++i) {
+        s->axis[i] = 2.0 * half * s->X[3 * i + 2];
+        s->start[i] = s->X[9 + i] - 0.5 * s->axis[i];
+    }
+    s->radius = a;
+    s->bound = kind == SHAPE_BOX ? sqrt(a * a + b * b + c * c)
+             : kind == SHAPE_CYLINDER ? hypot(a, b) : a + half;
+}
+
+/* The signed distance between A (a sphere or capsule) and B, its witness
+ * points pa, pb (world) and the unit normal n from B toward A: pa − pb =
+ * d n. */
+static double signed_distance(const Posed *A, const Posed *B, double *pa,
+                              double *pb, double *n)
+{
+    int kind = (int)B->values[13];
+    double c[3], q[3], d;
+    double rb = 0.0;
+    if (kind == SHAPE_SPHERE || kind == SHAPE_CAPSULE) {
+        closest_on_segments(A->start, A->axis, B->start, B->axis, c, q);
+        double v[3] = {c[0] - q[0], c[1] - q[1], c[2] - q[2]};
+        double length = sqrt(dot3(v, v));
+        if (length > 1e-12) {
+            for (int i = 0; i < 3; ++i) {
+                n[i] = v[i] / length;
+            }
+        } else {  /* the cores meet: any direction across both */
+            double across[3] = {
+                A->axis[1] * B->axis[2] - A->axis[2] * B->axis[1],
+                A->axis[2] * B->axis[0] - A->axis[0] * B->axis[2],
+                A->axis[0] * B->axis[1] - A->axis[1] * B->axis[0]};
+            if (dot3(across, across) > 1e-24) {
+                double l = sqrt(dot3(across, across));
+                for (int i = 0; i < 3; ++i) {
+                    n[i] = across[i] / l;
+                }
+            } else {
+                any_normal(dot3(A->axis, A->axis) > 0 ? A->axis : B->axis, n);
+            }
+        }
+        rb = B->radius;
+        d = length;
+    } else {
+        double p0[3], end[3], u[3], local_c[3], local_q[3], local_n[3];
+        double finish[3] = {A->start[0] + A->axis[0], A->start[1] + A->axis[1],
+                            A->start[2] + A->axis[2]};
+        inverse_transform_point(B->X, A->start, p0);
+        inverse_transform_point(B->X, finish, end);
+        for (int i = 0; i < 3; ++i) {
+            u[i] = end[i] - p0[i];
+        }
+        const double *v = B->values + 14;
+        d = kind == SHAPE_BOX
+            ? segment_box(p0, u, v, local_c, local_q, local_n)
+            : segment_cylinder(p0, u, v[0], v[1], local_c, local_q, local_n);
+        transform_point(B->X, local_c, c);
+        transform_point(B->X, local_q, q);
+        rotate(B->X, local_n, n);
+    }
+    for (int i = 0; i < 3; ++i) {
+        pa[i] = c[i] - A->radius * n[i];
+        pb[i] = q[i] + rb * n[i];
+    }
+    return d - A->radius - rb;
+}
+
+/* clearance_rows(chain, th, shapes, pairs, influence, safety, rate, vel,
+ *                rows_out, witness_out) -> (count, violated, nearest)
+ * chain: per joint of a serial chain (n × CHAIN_JOINT): the joint's parent
+ * frame F in the previous joint's child body (the first: in the world), its
+ * unit axis in F, and the child body in the joint's child frame M. shapes
+ * (m × SHAPE_VALUES): the joint whose child body carries the shape (-1:
+ * none moves it; then X is its pose in the world, else in that body),
+ * kind (SHAPE_*), and its sizes (m): sphere radius; capsule radius and half
+ * length (along z); box half sizes; cylinder radius and half length.
+ * pairs (p × 2): shape indices, the first a sphere or capsule. For each
+ * pair whose signed distance d (mm) is within influence, in order, a row of
+ * rows_out (p × (n+1)): [−(d − safety) · rate, ∂ḋ/∂q̇] (mm/s, mm per rad),
+ * ḋ = n̂ · (v_A − v_B) at the witness points, a point p on the child body of
+ * joint j moving at Σ_{i ≤ j} a_i × (p − o_i) q̇_i; and a row of witness_out
+ * (p × WITNESS_VALUES): [pair index, d, p_A, p_B] (mm, world). Returns the
+ * row count, how many rows some joint moves (|row| > 1e-6) whose rate at
+ * vel (n) is below the bound by more than 1e-9, the row of the least d and
+ * that d (-1 and influence without rows; -1, 0, -1, NaN when an angle is
+ * not finite). Where two shapes overlap, d is the depth of the deepest
+ * point of A's core less its radius, which is never deeper than the
+ * shapes' penetration depth (the two agree for two capsules). */
+static PyObject *clearance_rows(PyObject *self, PyObject *const *args,
+                                Py_ssize_t nargs)
+{
+    if (check_count(nargs, 10, "clearance_rows") < 0) {
         return NULL;
     }
-    if (!PyDict_Check(geometries)) {
-        PyErr_SetString(PyExc_TypeError, "geometries: expected a dict");
+    Buffer b[7] = {{{0}}};
+    PyObject *result = NULL;
+    Py_ssize_t chain_size = 0, shape_size = 0, pair_size = 0;
+    double influence = PyFloat_AsDouble(args[4]);
+    double safety = PyFloat_AsDouble(args[5]);
+    double rate = PyFloat_AsDouble(args[6]);
+    if (PyErr_Occurred()) {
         return NULL;
     }
     const double *chain = vector(args[0], &b[0], 0, -1, "chain", &chain_size);
@@ -1322,10 +1675,64 @@ static PyObject *damper_rows(PyObject *self, PyObject *const *args,
         chain = NULL;
     }
     const double *th = chain ? vector(args[1], &b[1], 0, n, "th", NULL) : NULL;
-    const double *vel = th ? vector(args[6], &b[2], 0, n, "vel", NULL) : NULL;
-    double *rows = vel ? vector(args[7], &b[3], 1, k * (n + 1), "rows_out",
+    const double *shapes = th ? vector(args[2], &b[2], 0, -1, "shapes",
+                                       &shape_size) : NULL;
+    Py_ssize_t m = shape_size / SHAPE_VALUES;
+    if (shapes != NULL && (m > 256 || shape_size % SHAPE_VALUES)) {
+        PyErr_Format(PyExc_ValueError, "shapes: expected m x %d values "
+                     "(m <= 256), got %zd", SHAPE_VALUES, shape_size);
+        shapes = NULL;
+    }
+    const double *pairs = shapes ? vector(args[3], &b[3], 0, -1, "pairs",
+                                          &pair_size) : NULL;
+    Py_ssize_t k = pair_size / 2;
+    if (pairs != NULL && pair_size % 2) {
+        PyErr_SetString(PyExc_ValueError, "pairs: expected p x 2 values");
+        pairs = NULL;
+    }
+    for (Py_ssize_t i = 0; pairs != NULL && i < m; ++i) {
+        const double *s = shapes + i * SHAPE_VALUES;
+        if (s[0] >= (double)n || s[13] < SHAPE_SPHERE ||
+            s[13] > SHAPE_CYLINDER) {
+            PyErr_Format(PyExc_ValueError, "shapes: row %zd: carrier or kind "
+                         "out of range", i);
+            pairs = NULL;
+        }
+    }
+    for (Py_ssize_t i = 0; pairs != NULL && i < k; ++i) {
+        const double *pair = pairs + 2 * i;
+        int in_range = pair[0] >= 0 && pair[0] < (double)m && pair[1] >= 0 &&
+                       pair[1] < (double)m;
+        int kind_a = in_range ? (int)shapes[(Py_ssize_t)pair[0] *
+                                            SHAPE_VALUES + 13] : -1;
+        if (kind_a != SHAPE_SPHERE && kind_a != SHAPE_CAPSULE) {
+            PyErr_Format(PyExc_ValueError, "pairs: pair %zd: a shape index "
+                         "out of range, or its first not a sphere or "
+                         "capsule", i);
+            pairs = NULL;
+        }
+    }
+    const double *vel = pairs ? vector(args[7], &b[4], 0, n, "vel", NULL)
+                              : NULL;
+    double *rows = vel ? vector(args[8], &b[5], 1, k * (n + 1), "rows_out",
                                 NULL) : NULL;
-    if (rows != NULL) {
+    double *witness = rows ? vector(args[9], &b[6], 1, k * WITNESS_VALUES,
+                                    "witness_out", NULL) : NULL;
+    Posed *posed = witness ? malloc((size_t)(m > 0 ? m : 1) * sizeof *posed)
+                           : NULL;
+    if (witness != NULL && posed == NULL) {
+        PyErr_NoMemory();
+    }
+    int finite = 1;
+    for (Py_ssize_t j = 0; posed != NULL && j < n; ++j) {
+        finite = finite && isfinite(th[j]);
+    }
+    if (posed != NULL && !finite) {
+        result = Py_BuildValue("(iiid)", -1, 0, -1, NAN);
+        free(posed);
+        posed = NULL;
+    }
+    if (posed != NULL) {
         double body[16][12], axis[16][3], origin[16][3];
         double parent[12] = {1, 0, 0, 0, 1, 0, 0, 0, 1, 0, 0, 0};
         for (Py_ssize_t j = 0; j < n; ++j) {
@@ -1356,53 +1763,70 @@ static PyObject *damper_rows(PyObject *self, PyObject *const *args,
             compose(M, joint + 15, body[j]);
             memcpy(parent, body[j], sizeof parent);
         }
+        for (Py_ssize_t i = 0; i < m; ++i) {
+            pose_shape(shapes + i * SHAPE_VALUES,
+                       (const double (*)[12])body, &posed[i]);
+        }
+        const double reach = influence / 1000.0;
+        long count = 0, violated = 0, nearest_row = -1;
         double nearest = INFINITY;
-        long violated = 0, nearest_index = -1;
-        int failed = 0;
-        for (Py_ssize_t i = 0; i < k && !failed; ++i) {
-            PyObject *pair = PySequence_GetItem(args[2], i);
-            double values[PAIR_VALUES];
-            PyObject *distance = pair ? PyObject_GetAttr(pair, pair_names[0])
-                                      : NULL;
-            values[0] = distance ? PyFloat_AsDouble(distance) : -1.0;
-            Py_XDECREF(distance);
-            failed = distance == NULL || PyErr_Occurred() ||
-                read_attribute(pair, pair_names[1], values + 1, 3) < 0 ||
-                read_side(pair, pair_names[2], pair_names[3], geometries,
-                          values + 4) < 0 ||
-                read_side(pair, pair_names[4], pair_names[5], geometries,
-                          values + 4 + PAIR_SIDE) < 0;
-            Py_XDECREF(pair);
-            if (failed) {
-                break;
+        for (Py_ssize_t i = 0; i < k; ++i) {
+            const Posed *A = &posed[(Py_ssize_t)pairs[2 * i]];
+            const Posed *B = &posed[(Py_ssize_t)pairs[2 * i + 1]];
+            /* Enclosing balls farther apart than the influence distance:
+             * the pair is not within it. */
+            double centre_a[3] = {A->start[0] + 0.5 * A->axis[0],
+                                  A->start[1] + 0.5 * A->axis[1],
+                                  A->start[2] + 0.5 * A->axis[2]};
+            double gap[3] = {centre_a[0] - B->X[9], centre_a[1] - B->X[10],
+                             centre_a[2] - B->X[11]};
+            if (sqrt(dot3(gap, gap)) - A->bound - B->bound > reach) {
+                continue;
             }
-            double *row = rows + i * (n + 1);
-            memset(row, 0, (size_t)(n + 1) * sizeof(double));
-            double d = values[0] * 1000.0;
-            if (d < nearest) {
-                nearest = d;
-                nearest_index = (long)i;
-            }
-            row[0] = -(d - safety) * rate;
-            for (int side = 0; side < 2; ++side) {
-                const double *g = values + 4 + side * PAIR_SIDE;
-                Py_ssize_t last = (Py_ssize_t)g[0];
-                if (last < 0 || last >= n) {
+            int kind_b = (int)B->values[13];
+            if (kind_b == SHAPE_BOX || kind_b == SHAPE_CYLINDER) {
+                /* Tighter for a box or cylinder: A's ball against the
+                 * shape's slabs in its own frame. */
+                double c[3];
+                const double *h = B->values + 14;
+                inverse_transform_point(B->X, centre_a, c);
+                double outside = kind_b == SHAPE_BOX
+                    ? fmax(fmax(fabs(c[0]) - h[0], fabs(c[1]) - h[1]),
+                           fabs(c[2]) - h[2])
+                    : fmax(hypot(c[0], c[1]) - h[0], fabs(c[2]) - h[1]);
+                if (outside - A->bound > reach) {
                     continue;
                 }
+            }
+            double pa[3], pb[3], normal[3];
+            double d = 1000.0 * signed_distance(A, B, pa, pb, normal);
+            if (!(d <= influence)) {
+                continue;
+            }
+            double *w = witness + count * WITNESS_VALUES;
+            w[0] = (double)i;
+            w[1] = d;
+            for (int r = 0; r < 3; ++r) {
+                w[2 + r] = 1000.0 * pa[r];
+                w[5 + r] = 1000.0 * pb[r];
+            }
+            double *row = rows + count * (n + 1);
+            memset(row, 0, (size_t)(n + 1) * sizeof(double));
+            row[0] = -(d - safety) * rate;
+            const Posed *sides[2] = {A, B};
+            const double *points[2] = {pa, pb};
+            for (int side = 0; side < 2; ++side) {
+                Py_ssize_t last = (Py_ssize_t)sides[side]->values[0];
                 double sign = side == 0 ? 1000.0 : -1000.0;
-                double p[3];
-                transform_point(g + 1, g + 13, p);
-                transform_point(body[last], p, p);
-                const double *nh = values + 1;
+                const double *p = points[side];
                 for (Py_ssize_t j = 0; j <= last; ++j) {
                     /* n̂ · (a × r) */
                     double r0 = p[0] - origin[j][0], r1 = p[1] - origin[j][1],
                            r2 = p[2] - origin[j][2];
                     const double *a = axis[j];
-                    row[1 + j] += sign * (nh[0] * (a[1] * r2 - a[2] * r1) +
-                                          nh[1] * (a[2] * r0 - a[0] * r2) +
-                                          nh[2] * (a[0] * r1 - a[1] * r0));
+                    row[1 + j] += sign * (normal[0] * (a[1] * r2 - a[2] * r1) +
+                                          normal[1] * (a[2] * r0 - a[0] * r2) +
+                                          normal[2] * (a[0] * r1 - a[1] * r0));
                 }
             }
             double largest = 0.0, rate_now = 0.0;
@@ -1411,15 +1835,21 @@ static PyObject *damper_rows(PyObject *self, PyObject *const *args,
                 rate_now += row[1 + j] * vel[j];
             }
             violated += largest > 1e-6 && rate_now < row[0] - 1e-9;
+            if (d < nearest) {
+                nearest = d;
+                nearest_row = count;
+            }
+            ++count;
         }
-        if (!failed) {
-            result = Py_BuildValue("(ldl)", violated, nearest, nearest_index);
-        }
+        result = Py_BuildValue("(llld)", count, violated, nearest_row,
+                               nearest_row < 0 ? influence : nearest);
+        free(posed);
     }
-    release(b, 4);
+    release(b, 7);
     return result;
 }
 
+/* predicate(values) -> bool, for one vector argument. */
 static PyObject *test_values(PyObject *const *args, Py_ssize_t nargs,
                              const char *name,
                              int (*predicate)(const double *, Py_ssize_t))
@@ -1470,10 +1900,10 @@ static PyMethodDef methods[] = {
      "jinv_solve(table, row_scale, inverse_limits, inverse_threshold_sq, "
      "max_damping_sq, primary_rows, qdot_out, spectrum_out, th, "
      "position_limits, limit_time_constant) -> (scale, count, clamped)"},
-    {"damper_rows", (PyCFunction)(void (*)(void))damper_rows, METH_FASTCALL,
-     "damper_rows(chain, th, pairs, geometries, safety, rate, vel, "
-     "rows_out) -> "
-     "(violated, min_distance, nearest)"},
+    {"clearance_rows", (PyCFunction)(void (*)(void))clearance_rows,
+     METH_FASTCALL,
+     "clearance_rows(chain, th, shapes, pairs, influence, safety, rate, vel, "
+     "rows_out, witness_out) -> (count, violated, nearest, min_distance)"},
     {NULL, NULL, 0, NULL},
 };
 

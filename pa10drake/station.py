@@ -319,11 +319,11 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     if scenario.jinv.joint_limits is not None:
         connect(arm.th, jinv.GetInputPort("th"))
     connect(arm.th, pa10fk.GetInputPort("th"))
-    # The geometry is in the diagram when something reads it: the guard,
-    # the display, the dynamic arm's contacts.
+    # The SceneGraph is in the diagram when something reads it at run
+    # time: the display, the dynamic arm's contacts (the guard reads the
+    # model's shapes and filters once, when built).
     scene_graph = None
-    if (scenario.collision is not None or meshcat is not None
-            or arm.geometry_pose is not None):
+    if meshcat is not None or arm.geometry_pose is not None:
         scene_graph = _add_geometry(named, model, arm)
     guard = None
     if scenario.collision is None:
@@ -331,14 +331,12 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     else:
         with _scenario_field("collision"):
             guard = add(CollisionGuard(
-                model.plant, jinv,
+                model.plant, model.scene_graph, jinv,
                 safety_distance=scenario.collision.safety_distance_mm,
                 influence_distance=scenario.collision.influence_distance_mm))
         connect(jinv.GetOutputPort("vel"), guard.GetInputPort("vel"))
         connect(mixer.GetOutputPort("out"), guard.GetInputPort("y_jacob"))
         connect(arm.th, guard.GetInputPort("th"))
-        connect(scene_graph.get_query_output_port(),
-                guard.GetInputPort("query_object"))
         connect(guard.GetOutputPort("vel"), arm.vel)
     return RmrcSystems(
         move=target.system, frm_ctrl=frm_ctrl, coord_trans=coord_trans,

@@ -103,14 +103,8 @@ def test_folding_the_elbow_stops_the_forearm_at_the_safety_distance():
     assert distance.min() >= 40.0 - 0.5
     assert closest[0] == pytest.approx(distance[-1])
     # The nearest pair: the upper arm (link3) and the forearm (link5).
-    query = guard.GetInputPort("query_object").Eval(
-        guard.GetMyContextFromRoot(context))
-    inspector = query.inspector()
-    nearest = min(query.ComputeSignedDistancePairwiseClosestPoints(0.1),
-                  key=lambda pair: pair.distance)
-    bodies = {inspector.GetName(inspector.GetFrameId(geometry))
-              for geometry in (nearest.id_A, nearest.id_B)}
-    assert bodies == {"pa10::link3", "pa10::link5"}
+    assert set(guard.nearest_bodies(guard.GetMyContextFromRoot(context))) \
+        == {"link3", "link5"}
 
 
 def test_far_from_everything_the_guard_changes_no_bit():
@@ -283,7 +277,8 @@ def test_random_worlds_never_come_closer_than_the_safety_distance(
     guard = diagram.GetSubsystemByName("guard")
     start = guard.GetOutputPort("min_distance").Eval(
         guard.GetMyContextFromRoot(context))[0]
-    if start < SAFETY_MM + 5.0:
+    # (The default tool starts 25.000 mm from the W1 housing.)
+    if start < SAFETY_MM + 1.0:
         return  # an obstacle placed on the arm: not a start anyone makes
     simulator.AdvanceTo(2.0)
     distance = diagram.GetSubsystemByName("log_min_distance").FindLog(

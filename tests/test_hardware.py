@@ -160,13 +160,14 @@ def test_hardware_diagram_without_meshcat_is_figure_2_3():
     assert {s.get_name() for s in diagram.GetSystems()} == FIGURE_2_3
     guarded = MakeRmrcDiagram(LoadScenario("diagrams/hardware.yaml"),
                               lcm=DrakeLcm("memq://"))
-    guard = {"guard", "scene_graph", "arm_geometry"}
-    assert {s.get_name() for s in guarded.GetSystems()} == FIGURE_2_3 | guard
+    assert {s.get_name() for s in guarded.GetSystems()} == FIGURE_2_3 | {
+        "guard"}
     from pydrake.geometry import Meshcat
     shown = MakeRmrcDiagram(LoadScenario("diagrams/hardware.yaml"), Meshcat(),
                             lcm=DrakeLcm("memq://"))
-    assert {s.get_name() for s in shown.GetSystems()} == FIGURE_2_3 | guard | {
-        "pa10disp"}
+    # The display draws the model's SceneGraph, posed from the angles.
+    assert {s.get_name() for s in shown.GetSystems()} == FIGURE_2_3 | {
+        "guard", "scene_graph", "arm_geometry", "pa10disp"}
 
 
 def test_the_page_shows_the_drivers_state_at_the_base():

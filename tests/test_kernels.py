@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pydrake.common.eigen_geometry import AngleAxis
-from pydrake.geometry import Box
+from pydrake.geometry import Box, Capsule, Cylinder, Sphere
 from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.multibody.tree import JacobianWrtVariable
 
@@ -16,7 +16,6 @@ from pa10drake import _kernels
 from pa10drake.pa10 import ACCELERATION_LIMITS, POSITION_LIMITS, \
     VELOCITY_LIMITS, MakePa10Model, stopping_speed
 from pa10drake.systems import CollisionGuard, JacobianInverse
-from pa10drake.systems.collision_guard import _GuardValue
 from pa10drake.systems.jacobian_inverse import default_row_scale
 
 THRESHOLD, MAX_DAMPING = 20.0, 20.0
@@ -255,48 +254,103 @@ def test_integrate_joints_matches_numpy(accelerated):
 
 # ---------------------------------------------------------------- guard --
 
-def drake_damper_rows(plant, plant_context, inspector, pairs, safety, rate):
+def drake_damper_rows(plant, plant_context, inspector, witness, geometries,
+                      safety, rate):
     """[bound, ∂ḋ/∂q̇] per pair from Drake's translational Jacobians of the
-    witness points (mm/s, mm per rad)."""
+    kernel's witness points and normal (mm/s, mm per rad)."""
     rows = []
     world = plant.world_frame()
-    for pair in pairs:
+    for w in witness:
+        d, p_A, p_B = w[1], w[2:5] / 1000, w[5:8] / 1000
+        normal = (p_A - p_B) / (d / 1000)
         row = np.zeros(plant.num_velocities())
-        for geometry, point, sign in ((pair.id_A, pair.p_ACa, 1.0),
-                                      (pair.id_B, pair.p_BCb, -1.0)):
+        for geometry, point, sign in zip(geometries[int(w[0])], (p_A, p_B),
+                                         (1.0, -1.0)):
             body = plant.GetBodyFromFrameId(inspector.GetFrameId(geometry))
-            p_BC = inspector.GetPoseInFrame(geometry) @ point
+            p_BC = body.EvalPoseInWorld(plant_context).inverse() @ point
             J = plant.CalcJacobianTranslationalVelocity(
                 plant_context, JacobianWrtVariable.kV, body.body_frame(),
                 p_BC, world, world)
-            row += sign * (pair.nhat_BA_W @ J)
-        rows.append(np.r_[-(pair.distance * 1000 - safety) * rate,
-                          1000 * row])
-    return np.array(rows)
+            row += sign * (normal @ J)
+        rows.append(np.r_[-(d - safety) * rate, 1000 * row])
+    return np.array(rows).reshape(-1, plant.num_velocities() + 1)
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_damper_rows_match_drakes_jacobians(seed):
-    """The guard's rows for a moved base, a tool and obstacles at random
-    postures: the kernel's serial-chain kinematics against Drake's
-    Jacobians of every witness point, and its count of violated dampers
-    against the rows' own rates."""
-    rng = np.random.default_rng(seed)
+def point_distances(points, shape):
+    """Signed distances (m) of points (k × 3, in the shape's frame) to a
+    Drake Sphere, Capsule, Box or Cylinder, in closed form."""
+    if isinstance(shape, Box):
+        h = np.array([shape.width(), shape.depth(), shape.height()]) / 2
+        outside = np.linalg.norm(points - np.clip(points, -h, h), axis=1)
+        return np.where(outside > 0, outside,
+                        np.max(np.abs(points) - h, axis=1))
+    if isinstance(shape, Cylinder):
+        side = np.hypot(points[:, 0], points[:, 1]) - shape.radius()
+        cap = np.abs(points[:, 2]) - shape.length() / 2
+        outside = np.hypot(np.maximum(side, 0), np.maximum(cap, 0))
+        return np.where((side > 0) | (cap > 0), outside,
+                        np.maximum(side, cap))
+    half = shape.length() / 2 if isinstance(shape, Capsule) else 0.0
+    core = np.clip(points[:, 2], -half, half)
+    along = np.column_stack([np.zeros_like(core), np.zeros_like(core), core])
+    return np.linalg.norm(points - along, axis=1) - shape.radius()
+
+
+def sampled_distance(inspector, pair, poses, samples=20001):
+    """The signed distance (mm) of a pair whose first shape is a sphere or
+    capsule, by 20,001 points along that shape's core, and its error bound:
+    never below the true distance, above it by at most half the points'
+    spacing (a signed distance changes no faster than the point moves)."""
+    (a, b), (X_WA, X_WB) = pair, poses
+    shape_a = inspector.GetShape(a)
+    half = shape_a.length() / 2 if isinstance(shape_a, Capsule) else 0.0
+    core = np.linspace(-half, half, samples)
+    points = np.column_stack([np.zeros(samples), np.zeros(samples), core])
+    in_b = (X_WB.inverse() @ X_WA).multiply(points.T).T
+    return (1000 * (point_distances(in_b, inspector.GetShape(b)).min()
+                    - shape_a.radius()), 1000 * half / (samples - 1))
+
+
+def random_world(rng):
+    """A moved base, a tool, and obstacles of every kind the scenario has."""
     base = RigidTransform(RollPitchYaw(rng.uniform(-0.5, 0.5, 3)),
                           rng.uniform(-0.3, 0.3, 3))
     tool = RigidTransform(RollPitchYaw(rng.uniform(-1, 1, 3)),
                           [0.0, 0.0, rng.uniform(0.06, 0.2)])
-    obstacles = [(f"box{i}", Box(*rng.uniform(0.05, 0.4, 3)),
-                  base @ RigidTransform(rng.uniform(-0.8, 0.8, 3)))
-                 for i in range(4)]
-    model = MakePa10Model(base_in_world=base, tool=tool, obstacles=obstacles)
+    shapes = [Box(*rng.uniform(0.05, 0.4, 3)), Sphere(rng.uniform(0.03, 0.2)),
+              Cylinder(rng.uniform(0.03, 0.2), rng.uniform(0.05, 0.5)),
+              Box(*rng.uniform(0.05, 0.4, 3))]
+    obstacles = [(f"obstacle{i}", shape, base @ RigidTransform(
+        RollPitchYaw(rng.uniform(-3, 3, 3)), rng.uniform(-0.8, 0.8, 3)))
+        for i, shape in enumerate(shapes)]
+    return MakePa10Model(base_in_world=base, tool=tool, obstacles=obstacles)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_clearance_rows_against_sampling_drake_and_its_jacobians(seed):
+    """The guard's distances, witness points and rows at random postures of
+    random worlds (a moved base, a tool, boxes, a sphere, a cylinder): the
+    distances against a sampled reference (within its error bound) and against
+    SceneGraph's ComputeSignedDistancePairwiseClosestPoints (the same pairs;
+    the same distance to 0.1 mm where apart, Drake's GJK being approximate;
+    where they overlap, the kernel's deepest-point depth is never deeper
+    than Drake's penetration depth), the witness points on the shapes'
+    surfaces, and the rows against Drake's Jacobians of those points."""
+    rng = np.random.default_rng(seed)
+    model = random_world(rng)
     plant, scene_graph = model.plant, model.scene_graph
-    guard = CollisionGuard(plant, JacobianInverse(), safety_distance=20.0,
-                           influence_distance=150.0)
+    influence, safety, rate = 150.0, 20.0, 5.0
+    guard = CollisionGuard(plant, scene_graph, JacobianInverse(),
+                           safety_distance=safety,
+                           influence_distance=influence)
+    inspector = scene_graph.model_inspector()
+    geometries = guard._pair_geometries
     plant_context = plant.CreateDefaultContext()
     graph_context = scene_graph.CreateDefaultContext()
-    value = _GuardValue()
-    compared = 0
+    rows = np.empty((len(geometries), 8))
+    witness = np.empty((len(geometries), 8))
+    compared = {"apart": 0, "overlapping": 0}
+    worst = {"sampled": 0.0, "drake": 0.0}
     for _ in range(25):
         q = rng.uniform(-0.9, 0.9, 7) * POSITION_LIMITS
         plant.SetPositions(plant_context, q)
@@ -304,25 +358,61 @@ def test_damper_rows_match_drakes_jacobians(seed):
             graph_context, plant.get_geometry_pose_output_port().Eval(
                 plant_context))
         query = scene_graph.get_query_output_port().Eval(graph_context)
-        pairs = query.ComputeSignedDistancePairwiseClosestPoints(0.15)
-        if not value.geometries:
-            guard._learn_geometries(value, query.inspector())
-        expected = drake_damper_rows(plant, plant_context, query.inspector(),
-                                     pairs, 20.0, 10.0)
-        rows = np.empty((len(pairs), 8))
         vel = rng.uniform(-1, 1, 7)
-        violated, nearest, index = _kernels.damper_rows(
-            guard._chain, q, pairs, value.geometries, 20.0, 10.0, vel, rows)
-        np.testing.assert_allclose(rows, expected.reshape(rows.shape),
-                                   rtol=1e-9, atol=1e-9)
-        movable = np.abs(rows[:, 1:]).max(axis=1, initial=0) > 1e-6
+        count, violated, nearest, least = _kernels.clearance_rows(
+            guard._chain, q, guard._shapes, guard._pairs, influence, safety,
+            rate, vel, rows, witness)
+        ours = {geometries[int(w[0])]: w for w in witness[:count]}
+        drake = {}
+        for pair in query.ComputeSignedDistancePairwiseClosestPoints(
+                influence / 1000):
+            key = (pair.id_A, pair.id_B)
+            drake[key if key in ours or key[::-1] not in ours
+                  else key[::-1]] = 1000 * pair.distance
+        borderline = {key for key, d in {**drake, **{
+            k: w[1] for k, w in ours.items()}}.items()
+            if abs(d - influence) < 0.1}
+        assert set(ours) - borderline == set(drake) - borderline
+        for key, w in ours.items():
+            d = w[1]
+            poses = [query.GetPoseInWorld(g) for g in key]
+            sampled, error = sampled_distance(inspector, key, poses)
+            assert -1e-9 <= sampled - d <= error + 1e-9
+            worst["sampled"] = max(worst["sampled"], sampled - d)
+            # The witness points: d apart, and where the shapes are apart on
+            # each surface.
+            for geometry, X_WG, point in zip(key, poses, (w[2:5], w[5:8])):
+                local = X_WG.inverse() @ (point / 1000)
+                assert d <= 0 or abs(point_distances(
+                    local[None], inspector.GetShape(geometry))[0]) < 1e-9
+            assert np.linalg.norm(w[2:5] - w[5:8]) == pytest.approx(
+                abs(d), abs=1e-9)
+            if key in drake:
+                if d > 0:
+                    # Both are distances between points on the surfaces:
+                    # the kernel's is never the longer.
+                    assert d <= drake[key] + 1e-6
+                    worst["drake"] = max(worst["drake"], drake[key] - d)
+                    compared["apart"] += 1
+                else:
+                    assert drake[key] <= d + 0.01
+                    compared["overlapping"] += 1
+        apart = witness[:count][np.abs(witness[:count, 1]) > 1e-3]
+        expected = drake_damper_rows(plant, plant_context, inspector, apart,
+                                     geometries, safety, rate)
+        np.testing.assert_allclose(
+            rows[:count][np.abs(witness[:count, 1]) > 1e-3], expected,
+            rtol=1e-9, atol=1e-9)
+        movable = np.abs(rows[:count, 1:]).max(axis=1, initial=0) > 1e-6
         assert violated == np.sum(
-            movable & (rows[:, 1:] @ vel < rows[:, 0] - 1e-9))
-        distances = [1000 * p.distance for p in pairs]
-        assert nearest == min(distances, default=np.inf)
-        assert index == (int(np.argmin(distances)) if pairs else -1)
-        compared += len(pairs)
-    assert compared > 20
+            movable & (rows[:count, 1:] @ vel < rows[:count, 0] - 1e-9))
+        assert nearest == (int(np.argmin(witness[:count, 1])) if count
+                           else -1)
+        assert least == (witness[nearest, 1] if count else influence)
+    print(f"seed {seed}: {compared} pairs; sampled reference above the "
+          f"kernel by at most {worst['sampled']:.1e} mm, Drake apart by at "
+          f"most {worst['drake']:.3f} mm")
+    assert compared["apart"] > 20
 
 
 # ------------------------------------------------------------- refusals --
@@ -360,8 +450,32 @@ def test_kernels_refuse_wrong_buffers_by_name():
     with pytest.raises(TypeError, match="takes 5 arguments"):
         _kernels.frame_control(frame, frame)
     with pytest.raises(ValueError, match="chain: expected n x 27 values"):
-        _kernels.damper_rows(np.zeros(26), np.zeros(1), [], {}, 20.0, 10.0,
-                             np.zeros(1), np.empty(0))
-    with pytest.raises(TypeError, match="geometries: expected a dict"):
-        _kernels.damper_rows(np.zeros(27), np.zeros(1), [], [], 20.0, 10.0,
-                             np.zeros(1), np.empty(0))
+        _kernels.clearance_rows(np.zeros(26), np.zeros(1), np.zeros(0),
+                                np.zeros(0), 100.0, 20.0, 10.0, np.zeros(1),
+                                np.empty(0), np.empty(0))
+    capsule = np.r_[-1.0, np.eye(3).ravel(), np.zeros(3), 1, 0.05, 0.1, 0]
+    box = np.r_[-1.0, np.eye(3).ravel(), np.zeros(3), 2, 0.1, 0.1, 0.1]
+    with pytest.raises(ValueError, match="shapes: expected m x 17"):
+        _kernels.clearance_rows(np.zeros(27), np.zeros(1), capsule[:16],
+                                np.zeros(0), 100.0, 20.0, 10.0, np.zeros(1),
+                                np.empty(0), np.empty(0))
+    with pytest.raises(ValueError, match="pair 0: a shape index out of "
+                                         "range, or its first not a sphere"):
+        _kernels.clearance_rows(np.zeros(27), np.zeros(1), np.r_[capsule, box],
+                                np.array([1.0, 0.0]), 100.0, 20.0, 10.0,
+                                np.zeros(1), np.empty(2), np.empty(8))
+    with pytest.raises(ValueError, match="pair 0: a shape index out of"):
+        _kernels.clearance_rows(np.zeros(27), np.zeros(1), np.r_[capsule, box],
+                                np.array([0.0, 2.0]), 100.0, 20.0, 10.0,
+                                np.zeros(1), np.empty(2), np.empty(8))
+    # Angles not finite: no rows, no distance.
+    count, violated, nearest, least = _kernels.clearance_rows(
+        np.r_[np.eye(3).ravel(), np.zeros(3), 0, 0, 1, np.eye(3).ravel(),
+              np.zeros(3)], np.array([np.nan]), np.r_[capsule, box],
+        np.array([0.0, 1.0]), 100.0, 20.0, 10.0, np.zeros(1), np.empty(2),
+        np.empty(8))
+    assert (count, violated, nearest) == (-1, 0, -1) and np.isnan(least)
+    with pytest.raises(ValueError, match="witness_out: expected 8 values"):
+        _kernels.clearance_rows(np.zeros(27), np.zeros(1), np.r_[capsule, box],
+                                np.array([0.0, 1.0]), 100.0, 20.0, 10.0,
+                                np.zeros(1), np.empty(2), np.empty(7))

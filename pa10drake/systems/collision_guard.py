@@ -4,11 +4,10 @@ itself."""
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.geometry import QueryObject, Role
+from pydrake.geometry import Box, Capsule, Cylinder, Role, Sphere
 from pydrake.systems.framework import LeafSystem
 
 from pa10drake import _kernels
-from pa10drake.frames import MM_PER_M
 from pa10drake.pa10 import JOINT_NAMES, NUM_JOINTS
 from pa10drake.systems.cache import WeakValueProducer
 
@@ -27,15 +26,30 @@ _TOLERANCE = 1e-9  # mm/s, on a damper
 _IMMOVABLE = 1e-6  # mm/rad: a distance no joint changes
 
 
+# The kernel's shape kinds (clearance_rows in _kernels.c).
+_SPHERE, _CAPSULE, _BOX, _CYLINDER = range(4)
+
+
+class _Guarded:
+    """One evaluation: the guarded velocities, the least distance (mm), the
+    re-solve's row count (see ``active``), and clearance_rows' witness rows
+    with the row of the least distance (-1: none)."""
+
+    __slots__ = ("vel", "min_distance", "active", "witness", "nearest")
+
+    def __init__(self, vel, min_distance, active, witness, nearest):
+        self.vel = vel
+        self.min_distance = min_distance
+        self.active = active
+        self.witness = witness
+        self.nearest = nearest
+
+
 class _GuardValue:
-    """Per-Context scratch: the geometries seen and the latest results."""
+    """The cache entry's holder of the latest _Guarded."""
 
     def __init__(self):
-        self.geometries = {}  # see CollisionGuard._learn_geometries
-        self.vel = np.zeros(NUM_JOINTS)
-        self.min_distance = 0.0
-        self.nearest = None  # the SignedDistancePair at min_distance
-        self.active = 0
+        self.guarded = None
 
 
 class CollisionGuard(LeafSystem):
@@ -49,7 +63,6 @@ class CollisionGuard(LeafSystem):
         - vel
         - y_jacob
         - th
-        - query_object
         output_ports:
         - vel
         - min_distance
@@ -57,12 +70,17 @@ class CollisionGuard(LeafSystem):
         - closest_pair
 
     ``vel`` (7, rad/s) is jinv's solution for the mixer's sequence
-    ``y_jacob`` at the arm's angles ``th``; ``query_object`` is the
-    SceneGraph of the diagram's Pa10Model (``plant``), posed at ``th``.
-    Every evaluation takes the signed distances d (mm) of the collision
-    pairs within ``influence_distance`` (the model's filters decide which
-    pairs: obstacles against the arm and tool, links against non-adjacent
-    links) and for each a velocity damper on its rate: ḋ ≥ −(d − d_s) / τ
+    ``y_jacob`` at the arm's angles ``th``. The pairs checked are the
+    collision candidates of ``scene_graph``, the SceneGraph ``plant`` (a
+    Pa10Model's) is registered with: its proximity shapes and collision
+    filters decide (obstacles against the arm and tool, links against
+    non-adjacent links), read once at construction. Every evaluation takes
+    the signed distances d (mm) of the pairs within ``influence_distance``,
+    computed in one compiled call from ``th`` (the serial chain's
+    kinematics; every arm shape is a capsule, obstacles are spheres,
+    capsules, boxes or cylinders; tests compare them with SceneGraph's
+    ComputeSignedDistancePairwiseClosestPoints), and for each a velocity
+    damper on its rate: ḋ ≥ −(d − d_s) / τ
     (d_s the safety distance, τ ``time_constant``), which lets a gap close
     ever more slowly and never past d_s, and pushes back out of it. When
     ``vel`` keeps every damper it passes unchanged (to the bit); otherwise
@@ -78,10 +96,11 @@ class CollisionGuard(LeafSystem):
     ``vel`` passed unchanged; −1 when the arm was stopped);
     ``closest_pair`` (7, mm) [d, witness point on A, witness point on B]
     (world frame) of the pair at ``min_distance``, the points zero when no
-    pair is within the influence distance.
+    pair is within the influence distance. Angles that are not finite stop
+    the arm.
     """
 
-    def __init__(self, plant, jinv, *,
+    def __init__(self, plant, scene_graph, jinv, *,
                  safety_distance=DEFAULT_SAFETY_DISTANCE_MM,
                  influence_distance=DEFAULT_INFLUENCE_DISTANCE_MM,
                  time_constant=DEFAULT_DAMPER_TIME_CONSTANT):
@@ -103,24 +122,28 @@ class CollisionGuard(LeafSystem):
         self._safety = float(safety_distance)
         self._influence = float(influence_distance)
         self._rate = 1.0 / float(time_constant)
-        self._chain, self._carriers = _serial_chain(plant)
+        self._chain, carriers = _serial_chain(plant)
+        (self._shapes, self._pairs, self._pair_geometries,
+         self._pair_bodies) = _checked_pairs(
+            plant, scene_graph.model_inspector(), carriers)
+        self._rows_shape = (len(self._pairs), NUM_JOINTS + 1)
+        self._witness_shape = (len(self._pairs), 8)
         self._vel = self.DeclareVectorInputPort("vel", NUM_JOINTS)
         self._y_jacob = self.DeclareVectorInputPort(
             "y_jacob", jinv.GetInputPort("y_jacob").size())
         self._th = self.DeclareVectorInputPort("th", NUM_JOINTS)
-        self._query = self.DeclareAbstractInputPort(
-            "query_object", AbstractValue.Make(QueryObject()))
-        inputs = {self.input_port_ticket(port.get_index()) for port in
-                  (self._vel, self._y_jacob, self._th, self._query)}
+        # The velocities, on every step's path to the arm, are computed in
+        # their output's own callback; the diagnostics share a cache entry
+        # that computes the same again, only when something reads them.
+        self.DeclareVectorOutputPort("vel", NUM_JOINTS, self._calc_vel)
         # The index, not the CacheEntry (see WeakValueProducer).
         self._guard_index = self.DeclareCacheEntry(
-            description="guarded velocities",
+            description="guard diagnostics",
             value_producer=WeakValueProducer(
                 lambda: AbstractValue.Make(_GuardValue()), self._calc_guard),
-            prerequisites_of_calc=inputs).cache_index()
+            prerequisites_of_calc={self.all_input_ports_ticket()}
+        ).cache_index()
         ticket = {self.cache_entry_ticket(self._guard_index)}
-        self.DeclareVectorOutputPort("vel", NUM_JOINTS, self._calc_vel,
-                                     prerequisites_of_calc=ticket)
         self.DeclareVectorOutputPort("min_distance", 1,
                                      self._calc_min_distance,
                                      prerequisites_of_calc=ticket)
@@ -128,17 +151,29 @@ class CollisionGuard(LeafSystem):
                                      prerequisites_of_calc=ticket)
         self.DeclareVectorOutputPort(
             "closest_pair", 7, self._calc_closest_pair,
-            prerequisites_of_calc=ticket | {
-                self.input_port_ticket(self._query.get_index())})
+            prerequisites_of_calc=ticket)
 
     def safety_distance(self) -> float:
         return self._safety
 
-    def _eval(self, context) -> _GuardValue:
-        return self.get_cache_entry(self._guard_index).Eval(context)
+    def checked_pairs(self) -> list[tuple[str, str]]:
+        """The body names of each pair the guard checks (the SceneGraph's
+        collision candidates), in the kernel's order."""
+        return list(self._pair_bodies)
+
+    def nearest_bodies(self, context) -> tuple[str, str] | None:
+        """The bodies of the pair at ``min_distance`` in ``context``, or
+        None when no pair is within the influence distance."""
+        guarded = self._eval(context)
+        if guarded.nearest < 0:
+            return None
+        return self._pair_bodies[int(guarded.witness[guarded.nearest, 0])]
+
+    def _eval(self, context) -> _Guarded:
+        return self.get_cache_entry(self._guard_index).Eval(context).guarded
 
     def _calc_vel(self, context, output):
-        output.SetFromVector(self._eval(context).vel)
+        output.SetFromVector(self._guarded(context).vel)
 
     def _calc_min_distance(self, context, output):
         output.SetAtIndex(0, self._eval(context).min_distance)
@@ -147,41 +182,30 @@ class CollisionGuard(LeafSystem):
         output.SetAtIndex(0, self._eval(context).active)
 
     def _calc_closest_pair(self, context, output):
-        value = self._eval(context)
+        guarded = self._eval(context)
         closest = np.zeros(7)
-        closest[0] = value.min_distance
-        if value.nearest is not None:
-            query = self._query.Eval(context)
-            pair = value.nearest
-            closest[1:4] = query.GetPoseInWorld(pair.id_A) @ pair.p_ACa
-            closest[4:] = query.GetPoseInWorld(pair.id_B) @ pair.p_BCb
-            closest[1:] *= MM_PER_M
+        closest[0] = guarded.min_distance
+        if guarded.nearest >= 0:
+            closest[1:] = guarded.witness[guarded.nearest, 2:]
         output.SetFromVector(closest)
 
     def _calc_guard(self, context, abstract_value):
-        value = abstract_value.get_mutable_value()
+        abstract_value.get_mutable_value().guarded = self._guarded(context)
+
+    def _guarded(self, context) -> _Guarded:
         vel = self._vel.Eval(context)
-        query = self._query.Eval(context)
-        pairs = query.ComputeSignedDistancePairwiseClosestPoints(
-            self._influence / MM_PER_M)
-        if not pairs:
-            value.vel[:] = vel
-            value.min_distance = self._influence
-            value.nearest = None
-            value.active = 0
-            return
         th = self._th.Eval(context)
-        if not value.geometries:
-            self._learn_geometries(value, query.inspector())
-        rows = np.empty((len(pairs), NUM_JOINTS + 1))
-        violated, value.min_distance, nearest = _kernels.damper_rows(
-            self._chain, th, pairs, value.geometries, self._safety,
-            self._rate, vel, rows)
-        value.nearest = pairs[nearest]
+        rows = np.empty(self._rows_shape)
+        witness = np.empty(self._witness_shape)
+        count, violated, nearest, min_distance = _kernels.clearance_rows(
+            self._chain, th, self._shapes, self._pairs, self._influence,
+            self._safety, self._rate, vel, rows, witness)
+        if count < 0:  # angles not finite: stop
+            return _Guarded(np.zeros(NUM_JOINTS), min_distance, -1, witness,
+                            -1)
         if not violated:
-            value.vel[:] = vel
-            value.active = 0
-            return
+            return _Guarded(vel, min_distance, 0, witness, nearest)
+        rows = rows[:count]
         # A pair no joint can move (a link that only turns about a vertical
         # axis above a table) constrains nothing.
         rows = rows[np.abs(rows[:, 1:]).max(axis=1) > _IMMOVABLE]
@@ -196,29 +220,12 @@ class CollisionGuard(LeafSystem):
                 # links) are met only approximately by the damped solve:
                 # what still approaches too fast is slowed down whole.
                 scale = _within_dampers(rows, qdot)
-                value.vel[:] = scale * qdot
-                value.active = int(active.sum()) if scale > 0 else -1
-                return
+                return _Guarded(scale * qdot, min_distance,
+                                int(active.sum()) if scale > 0 else -1,
+                                witness, nearest)
             active |= violated
-        value.vel[:] = 0.0
-        value.active = -1
-
-    def _learn_geometries(self, value, inspector):
-        """Per proximity geometry, what damper_rows reads of it: the last
-        joint that moves it (−1: none) and its pose X_CG (12) in that
-        joint's child body C."""
-        for geometry in inspector.GetAllGeometryIds(Role.kProximity):
-            body = self._plant.GetBodyFromFrameId(
-                inspector.GetFrameId(geometry))
-            carrier = self._carriers.get(body.index())
-            if carrier is None:
-                known = np.zeros(13)
-                known[0] = -1.0
-            else:
-                joint, X_CB = carrier
-                known = np.r_[joint, _frame(
-                    X_CB @ inspector.GetPoseInFrame(geometry))]
-            value.geometries[geometry] = known
+        return _Guarded(np.zeros(NUM_JOINTS), min_distance, -1, witness,
+                        nearest)
 
 
 def _within_dampers(rows, qdot) -> float:
@@ -242,9 +249,9 @@ def _frame(X) -> np.ndarray:
 
 
 def _serial_chain(plant):
-    """The PA10's joints as damper_rows reads them, and per body the joints
-    move: body index -> (its last joint, its pose in that joint's child
-    body). Joint j's parent frame is in joint j−1's child body (the first
+    """The PA10's joints as clearance_rows reads them, and per body the
+    joints move: body index -> (its last joint, its pose in that joint's
+    child body). Joint j's parent frame is in joint j−1's child body (the first
     one's, in the world: the base is welded)."""
     context = plant.CreateDefaultContext()
     chain = []
@@ -270,3 +277,59 @@ def _serial_chain(plant):
             X_WB = plant.get_body(body).EvalPoseInWorld(context)
             carriers[body] = (column, X_WC.InvertAndCompose(X_WB))
     return np.concatenate(chain), carriers
+
+
+def _shape_values(shape, name) -> tuple[int, list[float]]:
+    """The kernel's kind and sizes (m) of a proximity shape."""
+    if isinstance(shape, Sphere):
+        return _SPHERE, [shape.radius(), 0.0, 0.0]
+    if isinstance(shape, Capsule):
+        return _CAPSULE, [shape.radius(), shape.length() / 2, 0.0]
+    if isinstance(shape, Box):
+        return _BOX, [shape.width() / 2, shape.depth() / 2,
+                      shape.height() / 2]
+    if isinstance(shape, Cylinder):
+        return _CYLINDER, [shape.radius(), shape.length() / 2, 0.0]
+    raise ValueError(f"guard: geometry {name} is a {type(shape).__name__}; "
+                     f"the guard checks spheres, capsules, boxes and "
+                     f"cylinders")
+
+
+def _checked_pairs(plant, inspector, carriers):
+    """What clearance_rows reads of the model: per proximity geometry its
+    carrier joint (-1: none moves it), its pose (in that joint's child body,
+    else in the world), kind and sizes; per collision candidate the two
+    geometries' rows, a sphere or capsule first; and the candidates'
+    GeometryIds and body names in that order."""
+    context = plant.CreateDefaultContext()
+    index = {}
+    shapes = []
+    for geometry in inspector.GetAllGeometryIds(Role.kProximity):
+        name = inspector.GetName(geometry)
+        body = plant.GetBodyFromFrameId(inspector.GetFrameId(geometry))
+        X_BG = inspector.GetPoseInFrame(geometry)
+        carrier = carriers.get(body.index())
+        if carrier is None:
+            joint, X = -1, body.EvalPoseInWorld(context) @ X_BG
+        else:
+            joint, X_CB = carrier
+            X = X_CB @ X_BG
+        kind, sizes = _shape_values(inspector.GetShape(geometry), name)
+        index[geometry] = (len(shapes), kind, body.name())
+        shapes.append(np.r_[joint, _frame(X), kind, sizes])
+    pairs, geometries, bodies = [], [], []
+    for a, b in sorted(inspector.GetCollisionCandidates(),
+                       key=lambda pair: (index[pair[0]][0], index[pair[1]][0])):
+        if index[a][1] not in (_SPHERE, _CAPSULE):
+            a, b = b, a
+        (row_a, kind_a, body_a), (row_b, _, body_b) = index[a], index[b]
+        if kind_a not in (_SPHERE, _CAPSULE):
+            raise ValueError(
+                f"guard: {inspector.GetName(a)} and {inspector.GetName(b)} "
+                f"are both boxes or cylinders; give one of them a sphere or "
+                f"capsule shape, or filter the pair out")
+        pairs.append((row_a, row_b))
+        geometries.append((a, b))
+        bodies.append((body_a, body_b))
+    return (np.array(shapes, dtype=float).reshape(-1, 17),
+            np.array(pairs, dtype=float).reshape(-1, 2), geometries, bodies)
