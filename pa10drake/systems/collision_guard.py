@@ -128,6 +128,8 @@ class CollisionGuard(LeafSystem):
             plant, scene_graph.model_inspector(), carriers)
         self._rows_shape = (len(self._pairs), NUM_JOINTS + 1)
         self._witness_shape = (len(self._pairs), 8)
+        self._scratch_rows = np.empty(self._rows_shape)
+        self._scratch_witness = np.empty(self._witness_shape)
         self._vel = self.DeclareVectorInputPort("vel", NUM_JOINTS)
         self._y_jacob = self.DeclareVectorInputPort(
             "y_jacob", jinv.GetInputPort("y_jacob").size())
@@ -173,7 +175,17 @@ class CollisionGuard(LeafSystem):
         return self.get_cache_entry(self._guard_index).Eval(context).guarded
 
     def _calc_vel(self, context, output):
-        output.SetFromVector(self._guarded(context).vel)
+        # The common case, every damper kept, in the fewest steps: the
+        # kernel writes into scratch arrays that live only for this call.
+        vel = self._vel.Eval(context)
+        count, violated, _, _ = _kernels.clearance_rows(
+            self._chain, self._th.Eval(context), self._shapes, self._pairs,
+            self._influence, self._safety, self._rate, vel,
+            self._scratch_rows, self._scratch_witness)
+        if count >= 0 and not violated:
+            output.SetFromVector(vel)
+        else:
+            output.SetFromVector(self._guarded(context).vel)
 
     def _calc_min_distance(self, context, output):
         output.SetAtIndex(0, self._eval(context).min_distance)
