@@ -117,7 +117,6 @@ class CollisionGuard(LeafSystem):
         if not (np.isfinite(time_constant) and time_constant > 0):
             raise ValueError(f"guard: time_constant must be > 0, got "
                              f"{time_constant}")
-        self._plant = plant
         self._jinv = jinv
         self._safety = float(safety_distance)
         self._influence = float(influence_distance)
