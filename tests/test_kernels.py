@@ -362,19 +362,18 @@ def test_clearance_rows_against_sampling_drake_and_its_jacobians(seed):
         count, violated, nearest, least = _kernels.clearance_rows(
             guard._chain, q, guard._shapes, guard._pairs, influence, safety,
             rate, vel, rows, witness)
-        ours = {geometries[int(w[0])]: w for w in witness[:count]}
-        drake = {}
-        for pair in query.ComputeSignedDistancePairwiseClosestPoints(
-                influence / 1000):
-            key = (pair.id_A, pair.id_B)
-            drake[key if key in ours or key[::-1] not in ours
-                  else key[::-1]] = 1000 * pair.distance
-        borderline = {key for key, d in {**drake, **{
-            k: w[1] for k, w in ours.items()}}.items()
+        # Pairs by their two geometries, in either order.
+        ours = {frozenset(geometries[int(w[0])]): w for w in witness[:count]}
+        drake = {frozenset((pair.id_A, pair.id_B)): 1000 * pair.distance
+                 for pair in query.ComputeSignedDistancePairwiseClosestPoints(
+                     influence / 1000)}
+        borderline = {pair for pair, d in [*drake.items(), *(
+            (pair, w[1]) for pair, w in ours.items())]
             if abs(d - influence) < 0.1}
         assert set(ours) - borderline == set(drake) - borderline
-        for key, w in ours.items():
+        for pair, w in ours.items():
             d = w[1]
+            key = geometries[int(w[0])]  # the kernel's order: A, B
             poses = [query.GetPoseInWorld(g) for g in key]
             sampled, error = sampled_distance(inspector, key, poses)
             assert -1e-9 <= sampled - d <= error + 1e-9
@@ -387,15 +386,15 @@ def test_clearance_rows_against_sampling_drake_and_its_jacobians(seed):
                     local[None], inspector.GetShape(geometry))[0]) < 1e-9
             assert np.linalg.norm(w[2:5] - w[5:8]) == pytest.approx(
                 abs(d), abs=1e-9)
-            if key in drake:
+            if pair in drake:
                 if d > 0:
                     # Both are distances between points on the surfaces:
                     # the kernel's is never the longer.
-                    assert d <= drake[key] + 1e-6
-                    worst["drake"] = max(worst["drake"], drake[key] - d)
+                    assert d <= drake[pair] + 1e-6
+                    worst["drake"] = max(worst["drake"], drake[pair] - d)
                     compared["apart"] += 1
                 else:
-                    assert drake[key] <= d + 0.01
+                    assert drake[pair] <= d + 0.01
                     compared["overlapping"] += 1
         apart = witness[:count][np.abs(witness[:count, 1]) > 1e-3]
         expected = drake_damper_rows(plant, plant_context, inspector, apart,
