@@ -34,3 +34,23 @@ def PlantContextAllocator(plant, wrap):
     alive. The system keeps its plant, so the plant outlives the entry."""
     plant_ref = weakref.ref(plant)
     return lambda: AbstractValue.Make(wrap(plant_ref().CreateDefaultContext()))
+
+
+def DeclarePlantContextScratch(system, plant, description):
+    """Declares on ``system`` a cache entry that only holds a plant Context
+    of ``plant`` (allocated per system Context, never recomputed: the
+    system sets its positions before each use) and returns its index;
+    ``ScratchPlantContext(system, index, context)`` gets it. Neither the
+    entry nor its callables refer to ``system`` or (strongly) to ``plant``
+    (see WeakValueProducer and PlantContextAllocator)."""
+    return system.DeclareCacheEntry(
+        description=description,
+        value_producer=ValueProducer(
+            allocate=PlantContextAllocator(plant, lambda c: [c]),
+            calc=lambda context, value: None),
+        prerequisites_of_calc={system.nothing_ticket()}).cache_index()
+
+
+def ScratchPlantContext(system, index, context):
+    """The plant Context of DeclarePlantContextScratch's entry ``index``."""
+    return system.get_cache_entry(index).Eval(context)[0]

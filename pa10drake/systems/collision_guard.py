@@ -174,17 +174,10 @@ class CollisionGuard(LeafSystem):
         return self.get_cache_entry(self._guard_index).Eval(context).guarded
 
     def _calc_vel(self, context, output):
-        # The common case, every damper kept, in the fewest steps: the
-        # kernel writes into scratch arrays that live only for this call.
-        vel = self._vel.Eval(context)
-        count, violated, _, _ = _kernels.clearance_rows(
-            self._chain, self._th.Eval(context), self._shapes, self._pairs,
-            self._influence, self._safety, self._rate, vel,
-            self._scratch_rows, self._scratch_witness)
-        if count >= 0 and not violated:
-            output.SetFromVector(vel)
-        else:
-            output.SetFromVector(self._guarded(context).vel)
+        # The kernel writes into scratch arrays that live only for this
+        # call (the velocities are copied out before it returns).
+        output.SetFromVector(self._guarded(
+            context, self._scratch_rows, self._scratch_witness).vel)
 
     def _calc_min_distance(self, context, output):
         output.SetAtIndex(0, self._eval(context).min_distance)
@@ -201,13 +194,15 @@ class CollisionGuard(LeafSystem):
         output.SetFromVector(closest)
 
     def _calc_guard(self, context, abstract_value):
-        abstract_value.get_mutable_value().guarded = self._guarded(context)
+        # Kept in the cache: arrays of its own.
+        abstract_value.get_mutable_value().guarded = self._guarded(
+            context, np.empty(self._rows_shape), np.empty(self._witness_shape))
 
-    def _guarded(self, context) -> _Guarded:
+    def _guarded(self, context, rows, witness) -> _Guarded:
+        """The guard's evaluation; clearance_rows writes into ``rows`` and
+        ``witness`` (the result refers to ``witness``)."""
         vel = self._vel.Eval(context)
         th = self._th.Eval(context)
-        rows = np.empty(self._rows_shape)
-        witness = np.empty(self._witness_shape)
         count, violated, nearest, min_distance = _kernels.clearance_rows(
             self._chain, th, self._shapes, self._pairs, self._influence,
             self._safety, self._rate, vel, rows, witness)

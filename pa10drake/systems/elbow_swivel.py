@@ -3,11 +3,12 @@
 import numpy as np
 
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem
 
 from pa10drake.pa10 import (
     BASE_FRAME_NAME, NUM_JOINTS, VELOCITY_LIMITS, MakePa10Plant)
-from pa10drake.systems.cache import PlantContextAllocator
+from pa10drake.systems.cache import (
+    DeclarePlantContextScratch, ScratchPlantContext)
 
 # Points on the S2, E1 and W1 axes: the origins of the bodies those joints
 # move; the shoulder point is fixed in the base frame (m).
@@ -97,12 +98,8 @@ class ElbowSwivel(LeafSystem):
         # Neither the CacheEntry nor a callable referring to self is kept:
         # either would keep this system alive forever (see
         # WeakValueProducer); the index is.
-        self._scratch_index = self.DeclareCacheEntry(
-            description="plant context for the arm angle",
-            value_producer=ValueProducer(
-                allocate=PlantContextAllocator(plant, lambda c: [c]),
-                calc=lambda context, value: None),
-            prerequisites_of_calc={self.nothing_ticket()}).cache_index()
+        self._scratch_index = DeclarePlantContextScratch(
+            self, plant, "plant context for the arm angle")
         self._vel = self.DeclareVectorOutputPort(
             "vel", NUM_JOINTS, self._calc_vel,
             prerequisites_of_calc={
@@ -132,8 +129,8 @@ class ElbowSwivel(LeafSystem):
     def _points(self, context):
         """The plant Context at th, the base, elbow and wrist frames, and the
         elbow and wrist points relative to the shoulder (base frame, m)."""
-        plant_context = self.get_cache_entry(
-            self._scratch_index).Eval(context)[0]
+        plant_context = ScratchPlantContext(self, self._scratch_index,
+                                            context)
         self._plant.SetPositions(plant_context, self._th.Eval(context))
         base, elbow, wrist = frames = [self._plant.get_frame(index)
                                        for index in self._frame_indices]

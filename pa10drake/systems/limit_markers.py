@@ -5,13 +5,14 @@ import numpy as np
 
 from pydrake.geometry import Capsule, Cylinder, Rgba, Sphere
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import LeafSystem
 
 from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import (
     BASE_FRAME_NAME, JOINT_NAMES, NUM_JOINTS, POSITION_LIMITS,
     VELOCITY_LIMITS)
-from pa10drake.systems.cache import PlantContextAllocator
+from pa10drake.systems.cache import (
+    DeclarePlantContextScratch, ScratchPlantContext)
 
 # A joint within this of the bound it is held to counts as at its limit
 # (jinv with joint limits approaches limit − margin exponentially).
@@ -121,12 +122,8 @@ class LimitMarkers(LeafSystem):
         # Per path the state last drawn: drawing scratch, like the trail of
         # Pa10Markers (there is one Meshcat whatever the Context).
         self._shown = {}
-        self._scratch_index = self.DeclareCacheEntry(
-            description="plant context for the bands' poses",
-            value_producer=ValueProducer(
-                allocate=PlantContextAllocator(plant, lambda c: [c]),
-                calc=lambda context, value: None),
-            prerequisites_of_calc={self.nothing_ticket()}).cache_index()
+        self._scratch_index = DeclarePlantContextScratch(
+            self, plant, "plant context for the bands' poses")
         self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._draw)
         self.DeclareInitializationPublishEvent(self._start)
 
@@ -137,8 +134,8 @@ class LimitMarkers(LeafSystem):
     def _draw(self, context):
         t = context.get_time()
         plant = self._plant
-        plant_context = self.get_cache_entry(
-            self._scratch_index).Eval(context)[0]
+        plant_context = ScratchPlantContext(self, self._scratch_index,
+                                            context)
         th = self._th.Eval(context)
         plant.SetPositions(plant_context, th)
         vel = (self._vel.Eval(context) if self._vel.HasValue(context)
