@@ -11,12 +11,15 @@ from pathlib import Path
 import numpy as np
 
 from pydrake.geometry import (
-    Capsule, CollisionFilterDeclaration, GeometrySet, ProximityProperties,
-    SceneGraph)
+    AddContactMaterial, Capsule, CollisionFilterDeclaration, GeometrySet,
+    ProximityProperties, SceneGraph)
 from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.multibody.tree import ModelInstanceIndex, PdControllerGains
+from pydrake.multibody.plant import CoulombFriction
+from pydrake.multibody.tree import (
+    ModelInstanceIndex, PdControllerGains, RotationalInertia, SpatialInertia,
+    WeldJoint)
 
 JOINT_NAMES = ("S1", "S2", "S3", "E1", "E2", "W1", "W2")
 NUM_JOINTS = len(JOINT_NAMES)
@@ -39,6 +42,21 @@ WRIST_MM = 80.0
 
 FLANGE_FRAME_NAME = "flange"
 BASE_FRAME_NAME = "base"
+# The tool is a body of its own, welded to the flange by the wrist
+# force/torque sensor's joint: Drake reports that weld's reaction (the
+# force on the tool at the flange, in the flange frame), and the tool's
+# mass, contacts and pushes all pass through it.
+TOOL_BODY_NAME = "tool"
+FORCE_SENSOR_JOINT_NAME = "ft_sensor"
+
+# Contact (the dynamic arm's discrete plant: Drake's default lagged
+# approximation, point contact as hydroelastic's fallback): the tool and the
+# obstacles each get this point stiffness (N/m; Drake combines the two in
+# series, so a touch is 1e5 N/m: 0.1 mm under 10 N), Hunt-Crossley
+# dissipation (s/m) and Coulomb friction.
+CONTACT_STIFFNESS = 2.0e5
+CONTACT_DISSIPATION = 50.0
+CONTACT_FRICTION = 0.2
 
 # The tool's collision shape: a capsule of this radius (m) along the line
 # from the flange to the tool point, from TOOL_CLEARANCE beyond the flange
@@ -50,7 +68,7 @@ TOOL_CLEARANCE = 0.01
 # Bodies whose collision shapes always overlap or touch, never checked: the
 # wrist's W1 housing (link5) and W2 (link7) are 40 mm apart, and the tool
 # (on the flange) starts just beyond link7, 40 mm from link6.
-UNCHECKED_BODY_PAIRS = (("link5", "link7"), ("link6", FLANGE_FRAME_NAME))
+UNCHECKED_BODY_PAIRS = (("link5", "link7"), ("link6", TOOL_BODY_NAME))
 OBSTACLE_COLOUR = np.array([0.55, 0.45, 0.35, 0.6])
 
 
@@ -147,13 +165,15 @@ class Pa10Model:
 
 def MakePa10Model(*, base_in_world: RigidTransform | None = None,
                   time_step: float = 0.0, servoed: bool = False,
-                  tool: RigidTransform | None = None,
+                  tool: RigidTransform | None = None, tool_mass: float = 0.0,
+                  tool_com=(0.0, 0.0, 0.0),
                   obstacles=(), geometry: bool = True) -> Pa10Model:
     """Parses the PA10 once into a Pa10Model. ``time_step`` > 0 makes the
     plant discrete (the dynamic arm steps it); ``servoed`` declares its
     joint actuators PD-controlled (with placeholder gains, which the
     dynamic arm sets from the mass matrix: Drake reads them every step).
-    ``tool`` and ``obstacles`` are as in AddPa10CollisionWorld; the
+    ``tool``, ``tool_mass``, ``tool_com`` and ``obstacles`` are as in
+    AddPa10CollisionWorld; the
     UNCHECKED_BODY_PAIRS are filtered out. ``geometry=False`` registers no SceneGraph at all (a
     plant only for kinematics or dynamics without contact)."""
     scene_graph = SceneGraph() if geometry else None
@@ -166,7 +186,8 @@ def MakePa10Model(*, base_in_world: RigidTransform | None = None,
         for name in JOINT_NAMES:
             plant.GetJointActuatorByName(f"{name}_motor").set_controller_gains(
                 PdControllerGains(p=1.0, d=1.0))
-    AddPa10CollisionWorld(plant, instance, tool=tool, obstacles=obstacles)
+    AddPa10CollisionWorld(plant, instance, tool=tool, tool_mass=tool_mass,
+                          tool_com=tool_com, obstacles=obstacles)
     plant.Finalize()
     if not geometry:
         return Pa10Model(plant=plant, scene_graph=None, instance=instance)
@@ -176,13 +197,32 @@ def MakePa10Model(*, base_in_world: RigidTransform | None = None,
 
 def AddPa10CollisionWorld(plant: MultibodyPlant, instance: ModelInstanceIndex,
                           *, tool: RigidTransform | None = None,
+                          tool_mass: float = 0.0, tool_com=(0.0, 0.0, 0.0),
                           obstacles=()) -> None:
-    """Registers, on an unfinalized ``plant`` holding the PA10 ``instance``,
-    the tool's collision capsule (TOOL_RADIUS, from TOOL_CLEARANCE beyond
-    the flange to the tool point of ``tool``, the tool frame in the flange
-    frame) and the ``obstacles``, a sequence of (name, Shape, pose in the
-    world), fixed to the world, drawn and collided with."""
+    """Adds, on an unfinalized ``plant`` holding the PA10 ``instance``, the
+    tool body (TOOL_BODY_NAME: ``tool_mass`` kg at ``tool_com``, m in the
+    flange frame) welded to the flange by the force/torque sensor's joint
+    FORCE_SENSOR_JOINT_NAME, its collision capsule (TOOL_RADIUS, from
+    TOOL_CLEARANCE beyond the flange to the tool point of ``tool``, the tool
+    frame in the flange frame) and the ``obstacles``, a sequence of (name,
+    Shape, pose in the world), fixed to the world, drawn and collided
+    with."""
+    # The tool's load on the sensor: a point mass at its centre of gravity.
+    tool_body = plant.AddRigidBody(
+        TOOL_BODY_NAME, instance, SpatialInertia.MakeFromCentralInertia(
+            float(tool_mass), np.asarray(tool_com, dtype=float),
+            RotationalInertia(0.0, 0.0, 0.0)) if tool_mass > 0
+        else SpatialInertia.Zero())
+    plant.AddJoint(WeldJoint(
+        FORCE_SENSOR_JOINT_NAME, plant.GetFrameByName(FLANGE_FRAME_NAME,
+                                                      instance),
+        tool_body.body_frame(), RigidTransform()))
     proximity = ProximityProperties()
+    AddContactMaterial(dissipation=CONTACT_DISSIPATION,
+                       point_stiffness=CONTACT_STIFFNESS,
+                       friction=CoulombFriction(CONTACT_FRICTION,
+                                                CONTACT_FRICTION),
+                       properties=proximity)
     # The capsule's segment runs from ``start`` to ``end`` along the line:
     # its surface from TOOL_CLEARANCE beyond the flange to the tool point.
     start = TOOL_RADIUS + TOOL_CLEARANCE
@@ -194,8 +234,8 @@ def AddPa10CollisionWorld(plant: MultibodyPlant, instance: ModelInstanceIndex,
         X_FC = RigidTransform(_rotation_taking_z_to(axis),
                               axis * (start + end) / 2)
         plant.RegisterCollisionGeometry(
-            plant.GetBodyByName(FLANGE_FRAME_NAME, instance), X_FC,
-            Capsule(TOOL_RADIUS, end - start), "tool", proximity)
+            tool_body, X_FC, Capsule(TOOL_RADIUS, end - start), "tool",
+            proximity)
     for name, shape, X_WO in obstacles:
         plant.RegisterCollisionGeometry(plant.world_body(), X_WO, shape,
                                         f"obstacle/{name}", proximity)

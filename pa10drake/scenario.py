@@ -46,6 +46,18 @@ class Pose:
                               np.asarray(self.xyz_mm) / 1000.0)
 
 
+@dataclasses.dataclass
+class Tool(Pose):
+    """The tool: its frame in the flange frame (the tool point), and the
+    load it puts on the wrist's force/torque sensor: ``mass_kg`` at
+    ``com_mm``, its centre of gravity in the flange (sensor) frame. The
+    default is a massless pointer; give a real tool its mass so that the
+    dynamic arm carries it and the sensor's gravity compensation removes
+    it."""
+    mass_kg: float = 0.0
+    com_mm: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
 # The arm the control diagram drives (tagged union Scenario.arm).
 
 @dataclasses.dataclass
@@ -149,10 +161,15 @@ class Cylinder:
 
 @dataclasses.dataclass
 class Obstacle:
-    """A fixed obstacle: ``shape`` at ``pose`` (its centre, world frame)."""
+    """A fixed obstacle: ``shape`` at ``pose`` (its centre, world frame).
+    With ``touch`` the tool may touch it (the collision guard does not keep
+    the tool off it; every other pair stays guarded): a surface to press
+    on. The dynamic arm's tool makes contact with it through Drake's
+    contact model."""
     name: str = "obstacle"
     shape: Box | Sphere | Cylinder = field(default_factory=Box)
     pose: Pose = field(default_factory=Pose)
+    touch: bool = False
 
 
 def _default_obstacles():
@@ -170,6 +187,98 @@ class CollisionParams:
     watched."""
     safety_distance_mm: float = 20.0
     influence_distance_mm: float = 100.0
+
+
+@dataclasses.dataclass
+class ForceSensor:
+    """The wrist force/torque sensor between the flange and the tool, and
+    how its readings are conditioned (ft_cond) and watched (force_stop).
+
+    Simulation (the dynamic arm): the reaction at the sensor's weld, plus
+    ``bias`` (N and N·m, fx fy fz tx ty tz) and white noise of standard
+    deviation ``noise_n`` / ``noise_nm``. Hardware: ``lcmt_force_torque``
+    messages on ``lcm_channel``. Conditioning: a tare at ``tare_at_s``
+    (the arm at rest; null: none), the tool's gravity removed, a
+    first-order low-pass at ``filter_hz``, a deadband of ``deadband_n`` /
+    ``deadband_nm``; the force loop waits for the tare. A reading older than ``timeout_s`` or not finite
+    zeroes the force loop; a force above ``limit_n`` (or a torque above
+    ``limit_nm``) stops the arm until reset."""
+    bias: list[float] = field(default_factory=lambda: [0.0] * 6)
+    noise_n: float = 0.0
+    noise_nm: float = 0.0
+    tare_at_s: float | None = 0.2
+    filter_hz: float = 30.0
+    deadband_n: float = 0.0
+    deadband_nm: float = 0.0
+    timeout_s: float = 0.05
+    limit_n: float = 150.0
+    limit_nm: float = 15.0
+    lcm_channel: str = "PA10_FORCE_TORQUE"
+
+
+@dataclasses.dataclass
+class Push:
+    """A scripted push (simulation, the dynamic arm): ``force_n`` (world
+    frame) and ``torque_nm`` on the tool at the tool point, from ``t0_s``
+    for ``duration_s``."""
+    t0_s: float = 1.0
+    duration_s: float = 1.0
+    force_n: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    torque_nm: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])
+
+
+# The force loop (tagged union Scenario.force_task): an admittance, per hand
+# axis of its control frame ("tool" or "world"), turning the measured
+# external wrench on the tool, less the reference, into a hand velocity:
+# M dv/dt + D v + K x = F - F_ref, x the hand's displacement from where the
+# loop started. Units: kg, N·s/m, N/m for the three linear axes (mm/s on
+# the ports), kg·m², N·m·s/rad, N·m/rad for the three angular ones. With
+# ``damping_ratio`` (not null) D = 2 ζ sqrt(K M) on the axes with K > 0.
+# ``axes`` are the mixer's weights of the force rows: 1 hands that axis of
+# the control frame to the force loop (its trajectory row is weighted
+# 1 - axes), 0 leaves it to the trajectory.
+
+@dataclasses.dataclass
+class HandGuiding:
+    """The hand yields to a push (and returns where it started if
+    stiffness > 0); the other axes follow the target."""
+    frame: str = "world"
+    axes: list[float] = field(default_factory=lambda: [1.0, 1.0, 1.0,
+                                                       0.0, 0.0, 0.0])
+    mass: list[float] = field(default_factory=lambda: [5.0, 5.0, 5.0,
+                                                       0.05, 0.05, 0.05])
+    damping: list[float] = field(default_factory=lambda: [100.0, 100.0, 100.0,
+                                                          2.0, 2.0, 2.0])
+    stiffness: list[float] = field(default_factory=lambda: [0.0] * 6)
+    damping_ratio: list[float] | None = None
+    max_speed_mm_s: float = 200.0
+    max_angular_speed: float = 1.0
+    max_acceleration_mm_s2: float = 2000.0
+    max_angular_acceleration: float = 10.0
+
+
+@dataclasses.dataclass
+class PressAndSlide:
+    """Press on a surface with ``force_n`` along ``axis`` of the control
+    frame (one of x, y, z, -x, -y, -z) and slide along it: approach at
+    ``approach_speed_mm_s`` until the force reaches ``contact_n``, hold
+    the force, and ``settle_s`` after contact move the target by
+    ``slide_mm`` (world frame) at ``slide_speed_mm_s``. The target is the
+    hand's start pose, then the slide: ``target:`` is not used. The
+    pressing axis follows the force loop (damping ``damping`` N·s/m,
+    virtual mass ``mass`` kg), the other five axes the target."""
+    force_n: float = 10.0
+    axis: str = "-z"
+    frame: str = "world"
+    contact_n: float = 2.0
+    approach_speed_mm_s: float = 20.0
+    settle_s: float = 1.0
+    slide_mm: list[float] = field(default_factory=lambda: [200.0, 0.0, 0.0])
+    slide_speed_mm_s: float = 20.0
+    mass: float = 2.0
+    damping: float = 1000.0
+    max_speed_mm_s: float = 50.0
+    max_acceleration_mm_s2: float = 500.0
 
 
 @dataclasses.dataclass
@@ -220,7 +329,7 @@ class Scenario:
     # The specification's tool: 150 mm along flange z, Ry(pi) Rz(pi/4),
     # which is Rz(-pi/4) Ry(pi): RollPitchYaw composes Rz(yaw) Ry(pitch)
     # Rx(roll), so rpy 0 180 -45.
-    tool: Pose = field(default_factory=lambda: Pose(
+    tool: Tool = field(default_factory=lambda: Tool(
         xyz_mm=[0.0, 0.0, 150.0], rpy_deg=[0.0, 180.0, -45.0]))
     frm_ctrl: FrameControllerParams = field(
         default_factory=FrameControllerParams)
@@ -234,6 +343,11 @@ class Scenario:
     obstacles: list[Obstacle] = field(default_factory=_default_obstacles)
     # The collision guard (null: none, as in the specification).
     collision: CollisionParams | None = field(default_factory=CollisionParams)
+    # The wrist force/torque sensor (null: none; a force task adds the
+    # default one), the force loop (null: none) and scripted pushes.
+    force_sensor: ForceSensor | None = None
+    force_task: HandGuiding | PressAndSlide | None = None
+    pushes: list[Push] = field(default_factory=list)
     meshcat: bool = True
 
     def initial_positions(self) -> np.ndarray:

@@ -10,33 +10,47 @@ import dataclasses
 
 import numpy as np
 
+from drake import lcmt_force_torque
 from pydrake import geometry
+from pydrake.common import RandomDistribution
 from pydrake.lcm import DrakeLcm
 from pydrake.math import RigidTransform
 from pydrake.systems.framework import (
     Diagram, DiagramBuilder, InputPort, OutputPort)
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from pydrake.systems.lcm import LcmSubscriberSystem
+from pydrake.systems.primitives import (
+    ConstantVectorSource, LogVectorOutput, RandomSource)
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, NUM_JOINTS, POSITION_LIMITS, Pa10Model, MakePa10Model)
 from pa10drake.scenario import (
-    Box, CollisionParams, Cylinder, DynamicArm, ElbowSwing, HardwareArm, JointTeleop,
-    JointVelocities, KinematicArm, LoadScenario, Posture, PoseTeleop,
-    Scenario, Sphere, Waypoints)
+    Box, CollisionParams, Cylinder, DynamicArm, ElbowSwing, ForceSensor,
+    HandGuiding, HardwareArm, JointTeleop, JointVelocities, KinematicArm,
+    LoadScenario, Posture, PoseTeleop, PressAndSlide, Scenario, Sphere,
+    Waypoints)
 from pa10drake.systems import (
-    ArmSimulator, CollisionGuard, CoordinateTransform, ElbowSwivel, ForwardKinematics,
-    FrameController, JacobianInverse, JacobianTransform, JointJacobian, Mixer,
-    MoveCommand, Pa10Display, Pa10Hardware, PoseSliders, PostureTask,
-    VelocitySliders)
+    AdmittanceController, ArmSimulator, CollisionGuard, CoordinateTransform,
+    ElbowSwivel, ForceTorqueReceiver, ForwardKinematics, FrameController,
+    JacobianInverse, JacobianTransform, JointJacobian, Mixer, MoveCommand,
+    Pa10Display, Pa10Hardware, PoseSliders, PostureTask, PressAndSlidePath,
+    ProtectiveStop, ScriptedPushes, TaskFrameRotation, VelocitySliders,
+    WrenchConditioner, WrenchSensor)
+from pa10drake.systems.admittance_controller import AXES
+from pa10drake.systems.jacobian_inverse import default_row_scale
 
 # The signals MakeRmrcDiagram(log=True) records, each in a vector logger
 # named log_<name>: the arm's angles, the joint velocities it is sent (the
 # guard's), jinv's diagnostics, the hand frame (coord_trans), the target
 # (move), frm_ctrl's state, and the guard's smallest distance (mm) and
 # number of active constraints.
+# With the wrist sensor also: its raw reading, the conditioned wrench (both
+# sensor frame), the conditioning's status, force_stop's state, and with a
+# force task the measured wrench and the reference in its control frame at
+# the tool point (force, wrench_ref).
 LOGGED_SIGNALS = ("th", "vel", "frame", "target", "state", "diagnostics",
-                  "min_distance", "active_constraints")
+                  "min_distance", "active_constraints", "wrench_raw",
+                  "wrench", "force_status", "stopped", "force", "wrench_ref")
 
 
 @contextlib.contextmanager
@@ -81,9 +95,20 @@ class JointTaskPorts:
 class TargetPorts:
     """What a target adder provides: frm_ctrl's target frame, and move's
     input for frm_ctrl's state (None for sliders, which do not advance)."""
-    system: MoveCommand | PoseSliders
+    system: MoveCommand | PoseSliders | PressAndSlidePath
     frame: OutputPort
     state: InputPort | None
+
+
+@dataclasses.dataclass
+class ForceSystems:
+    """The wrist sensor's systems (see AddRmrc): the sensor (ft_sensor in
+    simulation, ft_receiver on the real arm), ft_cond, force_stop, and with
+    a force task force_ctrl (else None)."""
+    sensor: WrenchSensor | ForceTorqueReceiver
+    conditioner: WrenchConditioner
+    stop: ProtectiveStop
+    controller: AdmittanceController | None
 
 
 @dataclasses.dataclass
@@ -103,6 +128,15 @@ class RmrcSystems:
     scene_graph: object  # the model's SceneGraph in the diagram, or None
     arm_ports: ArmPorts
     model: Pa10Model  # the one PA10 model of this arm, shared
+    force: ForceSystems | None = None  # the wrist sensor, if any
+    pushes: ScriptedPushes | None = None
+
+    def command(self) -> OutputPort:
+        """The joint velocities the arm is sent: force_stop's, else the
+        guard's, else jinv's."""
+        last = (self.force.stop if self.force is not None
+                else self.guard or self.jinv)
+        return last.GetOutputPort("vel")
 
 
 def _shape(obstacle, name):
@@ -147,6 +181,7 @@ def MakeModel(scenario: Scenario) -> Pa10Model:
     dynamic (the arm steps this very plant)."""
     X_WB = _transform(scenario.base_in_world, "base_in_world")
     X_FT = _transform(scenario.tool, "tool")
+    tool_mass, tool_com = _tool_load(scenario.tool)
     obstacles = ObstacleGeometries(scenario)
     dynamic = isinstance(scenario.arm, DynamicArm)
     with _scenario_field("time_step"):
@@ -155,7 +190,20 @@ def MakeModel(scenario: Scenario) -> Pa10Model:
         return MakePa10Model(
             base_in_world=X_WB,
             time_step=scenario.time_step if dynamic else 0.0,
-            servoed=dynamic, tool=X_FT, obstacles=obstacles)
+            servoed=dynamic, tool=X_FT, tool_mass=tool_mass,
+            tool_com=tool_com, obstacles=obstacles)
+
+
+def _tool_load(tool) -> tuple[float, np.ndarray]:
+    """The tool's mass (kg) and centre of gravity (m, flange frame)."""
+    with _scenario_field("tool"):
+        com = np.asarray(tool.com_mm, dtype=float)
+        if not (np.isfinite(tool.mass_kg) and tool.mass_kg >= 0):
+            raise ValueError(f"mass_kg must be >= 0, got {tool.mass_kg}")
+        if com.shape != (3,) or not np.all(np.isfinite(com)):
+            raise ValueError(f"com_mm must be 3 finite numbers, got "
+                             f"{tool.com_mm}")
+    return float(tool.mass_kg), com / 1000.0
 
 
 def StartHandFrame(scenario: Scenario, model: Pa10Model | None = None
@@ -227,6 +275,18 @@ def _add_joint_task(builder, config, scenario, model, meshcat
 
 
 def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
+    task = scenario.force_task
+    if isinstance(task, PressAndSlide):
+        if isinstance(config, PoseTeleop):
+            raise ValueError("scenario: target: !PoseTeleop and force_task: "
+                             "!PressAndSlide both set the hand's target; "
+                             "choose one")
+        with _scenario_field("force_task"):
+            path = builder.AddSystem(PressAndSlidePath(
+                StartHandFrame(scenario, model), slide_mm=task.slide_mm,
+                speed_mm_s=task.slide_speed_mm_s, settle_s=task.settle_s,
+                period=scenario.time_step))
+        return TargetPorts(path, path.GetOutputPort("frame"), None)
     if isinstance(config, Waypoints):
         poses = [_transform(pose, f"target.poses[{i}]")
                  for i, pose in enumerate(config.poses)]
@@ -248,12 +308,18 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
                            move.GetInputPort("state"))
 
 
-def _make_jinv(params, k_pr) -> JacobianInverse:
+def _make_jinv(params, k_pr, *, force=False) -> JacobianInverse:
     # One number for a radian's length: frm_ctrl's k_pr also scales jinv's
     # rows in radians (set_param changes only frm_ctrl's, at run time).
+    # With the force loop the mixer stacks two hand sequences (12 rows, the
+    # primary ones) before the joint rows.
+    layout = {} if not force else dict(
+        rows=19, primary_rows=12, row_scale=np.r_[
+            default_row_scale(6, k_pr), default_row_scale(13, k_pr)])
     limits = params.joint_limits
     if limits is None:
-        return JacobianInverse(priority=params.priority, length_scale=k_pr)
+        return JacobianInverse(priority=params.priority, length_scale=k_pr,
+                               **layout)
     margin = np.deg2rad(limits.margin_deg)
     if not (np.isfinite(margin) and 0 <= margin < POSITION_LIMITS.min()):
         raise ValueError(f"joint_limits.margin_deg must be >= 0 and below "
@@ -261,7 +327,7 @@ def _make_jinv(params, k_pr) -> JacobianInverse:
     return JacobianInverse(
         priority=params.priority, length_scale=k_pr,
         position_limits=POSITION_LIMITS - margin,
-        limit_time_constant=limits.time_constant)
+        limit_time_constant=limits.time_constant, **layout)
 
 
 def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
@@ -281,6 +347,17 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     model = MakeModel(scenario)
     X_WB = _transform(scenario.base_in_world, "base_in_world")
     X_FT = _transform(scenario.tool, "tool")
+    task = scenario.force_task
+    sensor = scenario.force_sensor
+    if sensor is None and task is not None:
+        sensor = ForceSensor()
+    if sensor is not None and isinstance(scenario.arm, KinematicArm):
+        raise ValueError("scenario: force_sensor: the kinematic arm feels "
+                         "nothing; use arm: !DynamicArm {} (or the real "
+                         "arm, !HardwareArm)")
+    if scenario.pushes and not isinstance(scenario.arm, DynamicArm):
+        raise ValueError("scenario: pushes: scripted pushes act on the "
+                         "dynamic arm's plant; use arm: !DynamicArm {}")
     named = _PrefixedBuilder(builder, prefix)
     add = named.AddSystem
     target = _add_target(named, scenario.target, scenario, model, meshcat)
@@ -292,11 +369,19 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     coord_trans = add(CoordinateTransform(trans=X_WB))
     pa10fk = add(ForwardKinematics(model.plant, tool=X_FT))
     tr_jacob = add(JacobianTransform(trans=X_WB))
+    force_axes = None if task is None else _force_axes(task)
     with _scenario_field("mixer"):
-        mixer = add(Mixer(cartesian_weight=scenario.mixer.cartesian,
-                          joint_weight=scenario.mixer.joint))
+        cartesian = scenario.mixer.cartesian
+        values = np.asarray(cartesian, dtype=float).reshape(-1)
+        if force_axes is not None and values.size in (1, 6):
+            # The axes the force loop drives leave the trajectory.
+            cartesian = values * (1.0 - force_axes)
+        mixer = add(Mixer(cartesian_weight=cartesian,
+                          joint_weight=scenario.mixer.joint,
+                          force_weight=force_axes))
     with _scenario_field("jinv"):
-        jinv = add(_make_jinv(scenario.jinv, scenario.frm_ctrl.k_pr))
+        jinv = add(_make_jinv(scenario.jinv, scenario.frm_ctrl.k_pr,
+                              force=task is not None))
     j_jacob = add(JointJacobian())
     arm = _add_arm(named, scenario.arm, scenario, model, lcm)
     joint_task = _add_joint_task(named, scenario.joint_task, scenario, model,
@@ -310,7 +395,11 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     connect(coord_trans.GetOutputPort("out"), frm_ctrl.GetInputPort("cur_frm"))
     connect(frm_ctrl.GetOutputPort("vel"), tr_jacob.GetInputPort("vel"))
     connect(pa10fk.GetOutputPort("jacob"), tr_jacob.GetInputPort("jacob"))
-    connect(tr_jacob.GetOutputPort("y_jacob"), mixer.GetInputPort("cartesian"))
+    cartesian_rows = tr_jacob.GetOutputPort("y_jacob")
+    if task is not None and task.frame == "tool":
+        cartesian_rows = _in_tool_frame(named, "task_frame", cartesian_rows,
+                                        coord_trans)
+    connect(cartesian_rows, mixer.GetInputPort("cartesian"))
     if joint_task.th is not None:
         connect(arm.th, joint_task.th)
     connect(joint_task.vel, j_jacob.GetInputPort("vel"))
@@ -326,23 +415,172 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     if meshcat is not None or arm.geometry_pose is not None:
         scene_graph = _add_geometry(named, model, arm)
     guard = None
-    if scenario.collision is None:
-        connect(jinv.GetOutputPort("vel"), arm.vel)
-    else:
+    command = jinv.GetOutputPort("vel")
+    if scenario.collision is not None:
+        touchable = [f"obstacle/{obstacle.name}"
+                     for obstacle in scenario.obstacles if obstacle.touch]
         with _scenario_field("collision"):
             guard = add(CollisionGuard(
                 model.plant, model.scene_graph, jinv,
                 safety_distance=scenario.collision.safety_distance_mm,
-                influence_distance=scenario.collision.influence_distance_mm))
-        connect(jinv.GetOutputPort("vel"), guard.GetInputPort("vel"))
+                influence_distance=scenario.collision.influence_distance_mm,
+                touchable=touchable))
+        connect(command, guard.GetInputPort("vel"))
         connect(mixer.GetOutputPort("out"), guard.GetInputPort("y_jacob"))
         connect(arm.th, guard.GetInputPort("th"))
-        connect(guard.GetOutputPort("vel"), arm.vel)
+        command = guard.GetOutputPort("vel")
+    force = None
+    if sensor is not None:
+        force = _add_force_loop(named, scenario, sensor, model, arm,
+                                coord_trans, pa10fk, mixer, X_WB, X_FT, lcm)
+        connect(command, force.stop.GetInputPort("vel"))
+        command = force.stop.GetOutputPort("vel")
+        if isinstance(task, PressAndSlide):
+            connect(force.controller.GetOutputPort("contact"),
+                    target.system.GetInputPort("contact"))
+    connect(command, arm.vel)
+    pushes = None
+    if scenario.pushes:
+        with _scenario_field("pushes"):
+            pushes = add(ScriptedPushes(
+                model.plant, [(push.t0_s, push.duration_s, push.force_n,
+                               push.torque_nm) for push in scenario.pushes],
+                p_BQ=X_FT.translation()))
+        connect(pushes.GetOutputPort("applied_spatial_force"),
+                arm.system.GetInputPort("applied_spatial_force"))
     return RmrcSystems(
         move=target.system, frm_ctrl=frm_ctrl, coord_trans=coord_trans,
         pa10fk=pa10fk, tr_jacob=tr_jacob, mixer=mixer, jinv=jinv,
         j_jacob=j_jacob, arm=arm.system, joint_task=joint_task.system,
-        guard=guard, scene_graph=scene_graph, arm_ports=arm, model=model)
+        guard=guard, scene_graph=scene_graph, arm_ports=arm, model=model,
+        force=force, pushes=pushes)
+
+
+def _force_axes(task) -> np.ndarray:
+    """The mixer's weights of the force rows (the axes of the control frame
+    the force loop drives)."""
+    with _scenario_field("force_task"):
+        if isinstance(task, PressAndSlide):
+            axis = task.axis.lstrip("+-")
+            if axis not in AXES or len(task.axis) > 2:
+                raise ValueError(f"axis must be one of x y z -x -y -z, got "
+                                 f"{task.axis!r}")
+            axes = np.zeros(6)
+            axes[AXES[axis]] = 1.0
+            return axes
+        axes = np.asarray(task.axes, dtype=float)
+        if axes.shape != (6,) or not np.all((axes >= 0) & (axes <= 1)):
+            raise ValueError(f"axes must be 6 weights in [0, 1], got "
+                             f"{task.axes}")
+        return axes
+
+
+def _in_tool_frame(builder, name, rows, coord_trans):
+    """A hand sequence turned into the tool frame's axes."""
+    rotation = builder.AddNamedSystem(name, TaskFrameRotation())
+    builder.Connect(rows, rotation.GetInputPort("y_jacob"))
+    builder.Connect(coord_trans.GetOutputPort("out"),
+                    rotation.GetInputPort("frame"))
+    return rotation.GetOutputPort("y_jacob")
+
+
+def _admittance(task, X_FT, period) -> AdmittanceController:
+    """force_ctrl for the scenario's force task."""
+    from pa10drake.frames import frame_from_transform
+    tool = frame_from_transform(X_FT)
+    if isinstance(task, PressAndSlide):
+        if not (np.isfinite(task.force_n) and task.force_n > 0):
+            raise ValueError(f"force_n must be > 0, got {task.force_n}")
+        axis = AXES[task.axis.lstrip("+-")]
+        sign = -1.0 if task.axis.startswith("-") else 1.0
+        # The surface pushes back on the tool against the pressing axis.
+        reference = np.zeros(6)
+        reference[axis] = -sign * task.force_n
+        mass = np.full(6, task.mass)
+        damping = np.full(6, task.damping)
+        return AdmittanceController(
+            control_frame=task.frame, tool=tool, mass=mass, damping=damping,
+            wrench_ref=reference, max_speed_mm_s=task.max_speed_mm_s,
+            max_acceleration_mm_s2=task.max_acceleration_mm_s2,
+            approach_axis=task.axis,
+            approach_speed=task.approach_speed_mm_s,
+            contact_n=task.contact_n, period=period)
+    return AdmittanceController(
+        control_frame=task.frame, tool=tool, mass=task.mass,
+        damping=task.damping, stiffness=task.stiffness,
+        damping_ratio=task.damping_ratio,
+        max_speed_mm_s=task.max_speed_mm_s,
+        max_angular_speed=task.max_angular_speed,
+        max_acceleration_mm_s2=task.max_acceleration_mm_s2,
+        max_angular_acceleration=task.max_angular_acceleration,
+        period=period)
+
+
+def _add_force_loop(builder, scenario, sensor, model, arm, coord_trans,
+                    pa10fk, mixer, X_WB, X_FT, lcm) -> ForceSystems:
+    """The wrist sensor (the dynamic arm's weld, or LCM from the sensor
+    process on the real arm), ft_cond, force_stop, and with a force task
+    force_ctrl → force_jacob (→ force_frame) → mixer.force."""
+    from pa10drake.frames import frame_from_transform
+    connect = builder.Connect
+    period = scenario.time_step
+    with _scenario_field("force_sensor"):
+        if isinstance(scenario.arm, HardwareArm):
+            subscriber = builder.AddNamedSystem(
+                "ft_subscriber", LcmSubscriberSystem.Make(
+                    sensor.lcm_channel, lcmt_force_torque, arm.system.lcm(),
+                    use_cpp_serializer=False))
+            source = builder.AddSystem(ForceTorqueReceiver(
+                poll_period=period))
+            connect(subscriber.get_output_port(),
+                    source.GetInputPort("lcmt_force_torque"))
+        else:
+            source = builder.AddSystem(WrenchSensor(
+                model.plant, bias=sensor.bias, noise_n=sensor.noise_n,
+                noise_nm=sensor.noise_nm))
+            connect(arm.system.GetOutputPort("reaction_forces"),
+                    source.GetInputPort("reaction_forces"))
+            if sensor.noise_n > 0 or sensor.noise_nm > 0:
+                noise = builder.AddNamedSystem("ft_noise", RandomSource(
+                    RandomDistribution.kGaussian, 6, period))
+                connect(noise.get_output_port(), source.GetInputPort("noise"))
+        conditioner = builder.AddSystem(WrenchConditioner(
+            tool=frame_from_transform(X_FT), mass_kg=scenario.tool.mass_kg,
+            com_mm=scenario.tool.com_mm, filter_hz=sensor.filter_hz,
+            deadband_n=sensor.deadband_n, deadband_nm=sensor.deadband_nm,
+            timeout_s=sensor.timeout_s, tare_at_s=sensor.tare_at_s,
+            period=period))
+        stop = builder.AddSystem(ProtectiveStop(
+            limit_n=sensor.limit_n, limit_nm=sensor.limit_nm, period=period))
+    connect(source.GetOutputPort("wrench"), conditioner.GetInputPort("wrench"))
+    connect(source.GetOutputPort("sample_time"),
+            conditioner.GetInputPort("sample_time"))
+    connect(coord_trans.GetOutputPort("out"), conditioner.GetInputPort("frame"))
+    connect(conditioner.GetOutputPort("compensated"),
+            stop.GetInputPort("wrench"))
+    task = scenario.force_task
+    controller = None
+    if task is not None:
+        with _scenario_field("force_task"):
+            controller = builder.AddSystem(_admittance(task, X_FT, period))
+        for name in ("wrench", "status"):
+            connect(conditioner.GetOutputPort(name),
+                    controller.GetInputPort(name))
+        connect(coord_trans.GetOutputPort("out"),
+                controller.GetInputPort("frame"))
+        # The force loop's hand velocity as a Jacobian sequence, as
+        # tr_jacob makes the trajectory's.
+        force_jacob = builder.AddNamedSystem(
+            "force_jacob", JacobianTransform(trans=X_WB))
+        connect(controller.GetOutputPort("vel"),
+                force_jacob.GetInputPort("vel"))
+        connect(pa10fk.GetOutputPort("jacob"),
+                force_jacob.GetInputPort("jacob"))
+        rows = force_jacob.GetOutputPort("y_jacob")
+        if task.frame == "tool":
+            rows = _in_tool_frame(builder, "force_frame", rows, coord_trans)
+        connect(rows, mixer.GetInputPort("force"))
+    return ForceSystems(source, conditioner, stop, controller)
 
 
 def _add_geometry(builder, model, arm):
@@ -394,9 +632,7 @@ def _add_display(builder, systems, scenario, meshcat):
         safety_distance=collision.safety_distance_mm,
         influence_distance=collision.influence_distance_mm,
         held_margin=0.0 if limits is None else np.deg2rad(limits.margin_deg)))
-    # The command reaching the arm: the guard's, else jinv's.
-    command = systems.guard if systems.guard is not None else systems.jinv
-    builder.Connect(command.GetOutputPort("vel"), display.GetInputPort("vel"))
+    builder.Connect(systems.command(), display.GetInputPort("vel"))
     if isinstance(systems.arm, Pa10Hardware):
         builder.Connect(systems.arm.GetOutputPort("driver_state"),
                         display.GetInputPort("driver_state"))
@@ -432,7 +668,7 @@ def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
     if log:
         signals = {
             "th": systems.arm_ports.display_th,
-            "vel": (systems.guard or systems.jinv).GetOutputPort("vel"),
+            "vel": systems.command(),
             "frame": systems.coord_trans.GetOutputPort("out"),
             "target": systems.move.GetOutputPort("frame"),
             "state": systems.frm_ctrl.GetOutputPort("state"),
@@ -443,6 +679,17 @@ def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
                 "min_distance")
             signals["active_constraints"] = systems.guard.GetOutputPort(
                 "active")
+        force = systems.force
+        if force is not None:
+            signals["wrench_raw"] = force.sensor.GetOutputPort("wrench")
+            signals["wrench"] = force.conditioner.GetOutputPort("wrench")
+            signals["force_status"] = force.conditioner.GetOutputPort(
+                "status")
+            signals["stopped"] = force.stop.GetOutputPort("stopped")
+        if force is not None and force.controller is not None:
+            signals["force"] = force.controller.GetOutputPort("wrench")
+            signals["wrench_ref"] = force.controller.GetOutputPort(
+                "wrench_ref")
         for name in filter(signals.__contains__, LOGGED_SIGNALS):
             logger = LogVectorOutput(signals[name], builder,
                                      scenario.time_step)

@@ -29,17 +29,22 @@ class ArmSimulator(Diagram):
         input_ports:
         - vel
         - geometry_query (dynamic mode, plant with geometry)
+        - applied_spatial_force (dynamic mode)
         output_ports:
         - th
         - th2
         - geometry_pose (dynamic mode, plant with geometry)
+        - reaction_forces (dynamic mode)
 
     ``th`` and ``th2`` carry the same joint angles (rad), as in the
     specification (one for the display, one for pa10fk). In dynamic mode
     with a plant registered with a SceneGraph (a Pa10Model's),
     ``geometry_pose`` is the plant's, for that SceneGraph, and
     ``geometry_query`` must get that SceneGraph's query output (the plant's
-    contacts).
+    contacts). ``applied_spatial_force`` and ``reaction_forces`` are the
+    plant's own (Drake's ExternallyAppliedSpatialForce list in, the joints'
+    reaction SpatialForce list out, indexed by JointIndex): pushes in, the
+    wrist force/torque sensor's weld out.
 
     * ``mode="kinematic"``: exact discrete integration of the commanded
       velocities every ``time_step``, each clipped to the PA10's speed limit
@@ -92,6 +97,10 @@ class ArmSimulator(Diagram):
             builder.Connect(plant.get_state_output_port(),
                             split.get_input_port())
             position = split.get_output_port(0)
+            builder.ExportInput(plant.get_applied_spatial_force_input_port(),
+                                "applied_spatial_force")
+            builder.ExportOutput(plant.get_reaction_forces_output_port(),
+                                 "reaction_forces")
             if plant.geometry_source_is_registered():
                 builder.ExportOutput(plant.get_geometry_pose_output_port(),
                                      "geometry_pose")

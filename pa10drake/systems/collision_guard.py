@@ -8,7 +8,7 @@ from pydrake.geometry import Box, Capsule, Cylinder, Role, Sphere
 from pydrake.systems.framework import LeafSystem
 
 from pa10drake import _kernels
-from pa10drake.pa10 import JOINT_NAMES, NUM_JOINTS
+from pa10drake.pa10 import JOINT_NAMES, NUM_JOINTS, TOOL_BODY_NAME
 from pa10drake.systems.cache import WeakValueProducer
 
 DEFAULT_SAFETY_DISTANCE_MM = 20.0
@@ -103,7 +103,8 @@ class CollisionGuard(LeafSystem):
     def __init__(self, plant, scene_graph, jinv, *,
                  safety_distance=DEFAULT_SAFETY_DISTANCE_MM,
                  influence_distance=DEFAULT_INFLUENCE_DISTANCE_MM,
-                 time_constant=DEFAULT_DAMPER_TIME_CONSTANT):
+                 time_constant=DEFAULT_DAMPER_TIME_CONSTANT,
+                 touchable=()):
         super().__init__()
         self.set_name("guard")
         if not (np.isfinite(safety_distance) and safety_distance >= 0):
@@ -124,7 +125,8 @@ class CollisionGuard(LeafSystem):
         self._chain, carriers = _serial_chain(plant)
         (self._shapes, self._pairs, self._pair_geometries,
          self._pair_bodies) = _checked_pairs(
-            plant, scene_graph.model_inspector(), carriers)
+            plant, scene_graph.model_inspector(), carriers,
+            frozenset(touchable))
         self._rows_shape = (len(self._pairs), NUM_JOINTS + 1)
         self._witness_shape = (len(self._pairs), 8)
         self._scratch_rows = np.empty(self._rows_shape)
@@ -301,12 +303,13 @@ def _shape_values(shape, name) -> tuple[int, list[float]]:
                      f"cylinders")
 
 
-def _checked_pairs(plant, inspector, carriers):
+def _checked_pairs(plant, inspector, carriers, touchable):
     """What clearance_rows reads of the model: per proximity geometry its
     carrier joint (-1: none moves it), its pose (in that joint's child body,
     else in the world), kind and sizes; per collision candidate the two
     geometries' rows, a sphere or capsule first; and the candidates'
-    GeometryIds and body names in that order."""
+    GeometryIds and body names in that order; the tool's pairs with a
+    ``touchable`` geometry left out."""
     context = plant.CreateDefaultContext()
     index = {}
     shapes = []
@@ -329,6 +332,9 @@ def _checked_pairs(plant, inspector, carriers):
         if index[a][1] not in (_SPHERE, _CAPSULE):
             a, b = b, a
         (row_a, kind_a, body_a), (row_b, _, body_b) = index[a], index[b]
+        if TOOL_BODY_NAME in (body_a, body_b) and touchable & {
+                inspector.GetName(a), inspector.GetName(b)}:
+            continue
         if kind_a not in (_SPHERE, _CAPSULE):
             raise ValueError(
                 f"guard: {inspector.GetName(a)} and {inspector.GetName(b)} "

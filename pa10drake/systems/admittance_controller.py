@@ -1,0 +1,282 @@
+"""force_ctrl: the force loop, an admittance on the hand's six axes."""
+
+import numpy as np
+
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+from pydrake.common.eigen_geometry import AngleAxis
+
+from pa10drake.frames import IDENTITY_FRAME, transform_from_frame
+from pa10drake.systems.wrench_conditioner import OK
+from pa10drake.systems.wrench_sensor import checked_wrench
+
+FRAMES = ("tool", "world")
+AXES = {"x": 0, "y": 1, "z": 2}
+
+# The numeric parameter vector's layout.
+_MASS, _DAMPING, _STIFFNESS, _REFERENCE = (slice(0, 6), slice(6, 12),
+                                           slice(12, 18), slice(18, 24))
+_MAX_SPEED, _MAX_ANGULAR_SPEED, _MAX_ACCEL, _MAX_ANGULAR_ACCEL = 24, 25, 26, 27
+_APPROACH_AXIS, _APPROACH_SIGN, _APPROACH_SPEED, _CONTACT_N = 28, 29, 30, 31
+_PARAMS = 32
+# The discrete state's layout: the admittance's velocity (6, m/s and rad/s,
+# control frame), the anchor (12, the hand frame where the loop started,
+# world, mm), anchored (1), in contact (1).
+_V, _ANCHOR, _ANCHORED, _CONTACT = slice(0, 6), slice(6, 18), 18, 19
+
+
+def _rotation_vector(R) -> np.ndarray:
+    angle_axis = AngleAxis(R)
+    return angle_axis.angle() * angle_axis.axis()
+
+
+def _capped(v, limit) -> np.ndarray:
+    norm = np.linalg.norm(v)
+    return v * (limit / norm) if norm > limit else v
+
+
+def DampingFromRatio(mass, stiffness, damping_ratio) -> np.ndarray:
+    """D = 2 ζ sqrt(K M) per axis; ValueError where K = 0."""
+    mass, stiffness, ratio = (np.asarray(v, dtype=float)
+                              for v in (mass, stiffness, damping_ratio))
+    if ratio.shape != (6,) or not np.all(np.isfinite(ratio) & (ratio > 0)):
+        raise ValueError(f"damping_ratio must be 6 numbers > 0, got "
+                         f"{damping_ratio}")
+    if np.any(stiffness <= 0):
+        raise ValueError(f"damping_ratio needs stiffness > 0 on every axis "
+                         f"(else give damping), got stiffness "
+                         f"{stiffness.tolist()}")
+    return 2.0 * ratio * np.sqrt(stiffness * mass)
+
+
+class AdmittanceController(LeafSystem):
+    """Turns the external wrench on the tool, less a reference, into a hand
+    velocity: per axis of the control frame M dv/dt + D v + K x = F − F_ref.
+
+    .. pydrake_system::
+
+        name: force_ctrl
+        input_ports:
+        - wrench
+        - status
+        - frame
+        output_ports:
+        - vel
+        - wrench
+        - wrench_ref
+        - contact
+
+    ``wrench`` (6) is ft_cond's: the external wrench on the tool about the
+    flange origin, in the flange (sensor) frame, N and N·m; ``status`` its
+    status (anything but OK stops the loop: ``vel`` zero and the
+    admittance's velocity reset, so that it resumes from rest); ``frame``
+    (12, mm) the tool frame in the world. The loop runs in ``control_frame``
+    "tool" (the tool frame's axes, turning with it) or "world", at the tool
+    point: the output ``wrench`` (6) is the measured wrench moved there and
+    expressed in that frame, ``wrench_ref`` (6) the reference in it. x is
+    the hand's displacement from the pose where the loop started (the
+    anchor, taken at the first update), in the control frame (m, and the
+    rotation vector in rad). Every ``period`` the velocity v advances
+    exactly over the step for the wrench and x held (v → (F − F_ref −
+    K x) / D with time constant M / D), then its change is capped by the
+    accelerations and it by the speeds (linear and angular parts as
+    vectors). ``vel`` (6) is v in the world frame in the specification's
+    units: [mm/s; rad/s].
+
+    With ``approach_axis`` (one of x y z -x -y -z of the control frame:
+    the direction the tool presses in) the loop first moves along it at
+    ``approach_speed`` (mm/s) until the surface pushes back with
+    ``contact_n`` (N); ``contact`` (1) latches 1 from then on, and the
+    admittance takes over.
+
+    Masses (kg, kg·m²), dampings (N·s/m, N·m·s/rad), stiffnesses (N/m,
+    N·m/rad), the reference (N, N·m) and the caps (mm/s, rad/s, mm/s²,
+    rad/s²) are numeric parameters (``set_param``), refused with the field
+    named when bad; ``damping_ratio`` gives D = 2 ζ sqrt(K M) instead.
+    """
+
+    def __init__(self, *, control_frame="tool", tool=IDENTITY_FRAME,
+                 mass=(5.0,) * 3 + (0.05,) * 3,
+                 damping=(100.0,) * 3 + (2.0,) * 3,
+                 stiffness=(0.0,) * 6, damping_ratio=None,
+                 wrench_ref=(0.0,) * 6, max_speed_mm_s=200.0,
+                 max_angular_speed=1.0, max_acceleration_mm_s2=2000.0,
+                 max_angular_acceleration=10.0, approach_axis=None,
+                 approach_speed=0.0, contact_n=2.0, period=1e-3):
+        super().__init__()
+        self.set_name("force_ctrl")
+        if control_frame not in FRAMES:
+            raise ValueError(f"force_ctrl: frame must be one of {FRAMES}, "
+                             f"got {control_frame!r}")
+        if not (np.isfinite(period) and period > 0):
+            raise ValueError(f"force_ctrl: period must be > 0, got {period}")
+        self._tool_frame = control_frame == "tool"
+        self._period = float(period)
+        X_ST = transform_from_frame(tool, "force_ctrl tool")
+        self._R_TS = X_ST.rotation().inverse().matrix()
+        self._p_ST = X_ST.translation()  # the tool point, sensor frame (m)
+        if damping_ratio is not None:
+            try:
+                damping = DampingFromRatio(mass, stiffness, damping_ratio)
+            except ValueError as e:
+                raise ValueError(f"force_ctrl: {e}") from None
+        axis, sign = -1, 1.0
+        if approach_axis is not None:
+            name = str(approach_axis)
+            if name.lstrip("+-") not in AXES or len(name) > 2:
+                raise ValueError(f"force_ctrl: axis must be one of x y z -x "
+                                 f"-y -z, got {approach_axis!r}")
+            axis, sign = AXES[name[-1]], -1.0 if name[0] == "-" else 1.0
+        values = np.zeros(_PARAMS)
+        values[_APPROACH_AXIS], values[_APPROACH_SIGN] = axis, sign
+        self._params = self.DeclareNumericParameter(BasicVector(
+            self._checked(values, mass=mass, damping=damping,
+                          stiffness=stiffness, wrench_ref=wrench_ref,
+                          max_speed_mm_s=max_speed_mm_s,
+                          max_angular_speed=max_angular_speed,
+                          max_acceleration_mm_s2=max_acceleration_mm_s2,
+                          max_angular_acceleration=max_angular_acceleration,
+                          approach_speed=approach_speed,
+                          contact_n=contact_n)))
+        self._state = self.DeclareDiscreteState(np.zeros(20))
+        self._wrench = self.DeclareVectorInputPort("wrench", 6)
+        self._status = self.DeclareVectorInputPort("status", 1)
+        self._frame = self.DeclareVectorInputPort("frame", 12)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        state = self.discrete_state_ticket(self._state)
+        self.DeclareVectorOutputPort(
+            "vel", 6, self._calc_vel, prerequisites_of_calc={
+                state, self.input_port_ticket(self._frame.get_index())})
+        self.DeclareVectorOutputPort("wrench", 6, self._calc_wrench)
+        self.DeclareVectorOutputPort(
+            "wrench_ref", 6, lambda context, output: output.SetFromVector(
+                context.get_numeric_parameter(self._params).get_value()[
+                    _REFERENCE]),
+            prerequisites_of_calc={self.all_parameters_ticket()})
+        self.DeclareVectorOutputPort(
+            "contact", 1, lambda context, output: output.SetAtIndex(
+                0, context.get_discrete_state(self._state).GetAtIndex(
+                    _CONTACT)), prerequisites_of_calc={state})
+
+    @staticmethod
+    def _checked(values, **fields) -> np.ndarray:
+        values = np.array(values, dtype=float)
+        for name, value in fields.items():
+            if name in ("mass", "damping", "stiffness", "wrench_ref"):
+                vector = np.asarray(value, dtype=float).reshape(-1)
+                if name == "wrench_ref":
+                    vector = checked_wrench(value, "force_ctrl: wrench_ref")
+                elif vector.shape != (6,) or not np.all(np.isfinite(vector)) \
+                        or np.any(vector < 0) or (name != "stiffness"
+                                                  and np.any(vector == 0)):
+                    raise ValueError(
+                        f"force_ctrl: {name} must be 6 numbers "
+                        f"{'>= 0' if name == 'stiffness' else '> 0'}, got "
+                        f"{value}")
+                values[{"mass": _MASS, "damping": _DAMPING,
+                        "stiffness": _STIFFNESS,
+                        "wrench_ref": _REFERENCE}[name]] = vector
+                continue
+            index = {"max_speed_mm_s": _MAX_SPEED,
+                     "max_angular_speed": _MAX_ANGULAR_SPEED,
+                     "max_acceleration_mm_s2": _MAX_ACCEL,
+                     "max_angular_acceleration": _MAX_ANGULAR_ACCEL,
+                     "approach_speed": _APPROACH_SPEED,
+                     "contact_n": _CONTACT_N}.get(name)
+            if index is None:
+                raise ValueError(f"force_ctrl: unknown parameter {name!r}")
+            positive = name.startswith("max_")
+            if not np.isfinite(value) or value < 0 or (positive
+                                                       and value == 0):
+                raise ValueError(f"force_ctrl: {name} must be "
+                                 f"{'> 0' if positive else '>= 0'}, got "
+                                 f"{value}")
+            values[index] = value
+        return values
+
+    def set_param(self, context, **fields):
+        """Sets any of mass, damping, stiffness, wrench_ref (6 each),
+        max_speed_mm_s, max_angular_speed, max_acceleration_mm_s2,
+        max_angular_acceleration, approach_speed, contact_n in ``context``;
+        ValueError naming the field (every value kept) when one is bad."""
+        parameter = context.get_mutable_numeric_parameter(self._params)
+        parameter.SetFromVector(self._checked(parameter.CopyToVector(),
+                                              **fields))
+
+    def get_param(self, context) -> dict:
+        values = context.get_numeric_parameter(self._params).CopyToVector()
+        return dict(mass=values[_MASS], damping=values[_DAMPING],
+                    stiffness=values[_STIFFNESS],
+                    wrench_ref=values[_REFERENCE],
+                    max_speed_mm_s=values[_MAX_SPEED],
+                    max_angular_speed=values[_MAX_ANGULAR_SPEED],
+                    max_acceleration_mm_s2=values[_MAX_ACCEL],
+                    max_angular_acceleration=values[_MAX_ANGULAR_ACCEL],
+                    approach_speed=values[_APPROACH_SPEED],
+                    contact_n=values[_CONTACT_N])
+
+    def in_contact(self, context) -> bool:
+        return bool(context.get_discrete_state(self._state).GetAtIndex(
+            _CONTACT))
+
+    def _R_WC(self, frame) -> np.ndarray:
+        return frame[:9].reshape(3, 3) if self._tool_frame else np.eye(3)
+
+    def _control_wrench(self, context, frame) -> np.ndarray:
+        """The measured wrench about the tool point, control frame."""
+        F_S = self._wrench.Eval(context)
+        torque_T = F_S[3:] - np.cross(self._p_ST, F_S[:3])
+        R_CS = self._R_WC(frame).T @ frame[:9].reshape(3, 3) @ self._R_TS
+        return np.concatenate([R_CS @ F_S[:3], R_CS @ torque_T])
+
+    def _calc_wrench(self, context, output):
+        output.SetFromVector(self._control_wrench(
+            context, self._frame.Eval(context)))
+
+    def _update(self, context, discrete_state):
+        values = context.get_discrete_state(self._state).CopyToVector()
+        frame = self._frame.Eval(context)
+        if not values[_ANCHORED]:
+            values[_ANCHOR], values[_ANCHORED] = frame, 1.0
+        if self._status.Eval(context)[0] != OK:
+            values[_V] = 0.0
+        else:
+            values[_V], values[_CONTACT] = self._step(
+                context, frame, values[_ANCHOR], values[_V],
+                values[_CONTACT])
+        discrete_state.get_mutable_vector(self._state).SetFromVector(values)
+        return EventStatus.Succeeded()
+
+    def _step(self, context, frame, anchor, v, contact):
+        params = context.get_numeric_parameter(self._params).get_value()
+        dt = self._period
+        R_CW = self._R_WC(frame).T
+        R_WT, R_WA = frame[:9].reshape(3, 3), anchor[:9].reshape(3, 3)
+        x = np.concatenate([
+            R_CW @ (frame[9:] - anchor[9:]) / 1000.0,
+            R_CW @ _rotation_vector(R_WT @ R_WA.T)])
+        F = self._control_wrench(context, frame)
+        M, D, K = params[_MASS], params[_DAMPING], params[_STIFFNESS]
+        v_steady = (F - params[_REFERENCE] - K * x) / D
+        v_new = v_steady + (v - v_steady) * np.exp(-dt * D / M)
+        axis = int(params[_APPROACH_AXIS])
+        if axis >= 0 and not contact:
+            sign = params[_APPROACH_SIGN]
+            # The surface pushes back against the pressing direction.
+            if -sign * F[axis] >= params[_CONTACT_N]:
+                contact = 1.0
+            else:
+                v_new[axis] = sign * params[_APPROACH_SPEED] / 1000.0
+        change = np.concatenate([
+            _capped(v_new[:3] - v[:3], params[_MAX_ACCEL] / 1000.0 * dt),
+            _capped(v_new[3:] - v[3:], params[_MAX_ANGULAR_ACCEL] * dt)])
+        v_new = v + change
+        return np.concatenate([
+            _capped(v_new[:3], params[_MAX_SPEED] / 1000.0),
+            _capped(v_new[3:], params[_MAX_ANGULAR_SPEED])]), contact
+
+    def _calc_vel(self, context, output):
+        values = context.get_discrete_state(self._state).get_value()
+        R_WC = self._R_WC(self._frame.Eval(context))
+        v = values[_V]
+        output.SetFromVector(np.concatenate([R_WC @ v[:3] * 1000.0,
+                                             R_WC @ v[3:]]))

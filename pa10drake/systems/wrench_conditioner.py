@@ -1,0 +1,229 @@
+"""ft_cond: the wrist sensor's readings made fit for the force loop."""
+
+import numpy as np
+
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
+
+from pa10drake.frames import IDENTITY_FRAME, transform_from_frame
+from pa10drake.systems.wrench_sensor import checked_wrench
+
+# status: what the force loop may do with the reading.
+OK, STALE, NOT_FINITE, TARING = 0, 1, 2, 3
+STATUS_TEXT = {OK: "ok", STALE: "stale", NOT_FINITE: "not finite",
+               TARING: "taring"}
+# Drake's default gravity (m/s²), world frame.
+GRAVITY_W = np.array([0.0, 0.0, -9.81])
+
+# The numeric parameter vector's layout.
+_MASS, _COM, _FILTER_HZ, _DEADBAND_N, _DEADBAND_NM, _TIMEOUT, _TARE_AT = (
+    0, slice(1, 4), 4, 5, 6, 7, 8)
+_PARAMS = 9
+# The discrete state's layout: bias (6), the filtered wrench (6), status.
+_BIAS, _FILTERED, _STATUS = slice(0, 6), slice(6, 12), 12
+
+
+def GravityWrench(mass, com, R_WS) -> np.ndarray:
+    """The wrench (6) of a tool of ``mass`` (kg) with its centre of gravity
+    at ``com`` (m, sensor frame) on a sensor turned R_WS in the world:
+    [F_S, com × F_S] in the sensor frame."""
+    F_S = R_WS.T @ (mass * GRAVITY_W)
+    return np.concatenate([F_S, np.cross(com, F_S)])
+
+
+class WrenchConditioner(LeafSystem):
+    """Tare, tool gravity compensation, low-pass and deadband; a reading
+    that is stale or not finite is never passed on.
+
+    .. pydrake_system::
+
+        name: ft_cond
+        input_ports:
+        - wrench
+        - sample_time
+        - frame
+        output_ports:
+        - wrench
+        - compensated
+        - status
+
+    ``wrench`` in (6, N and N·m, sensor frame) is the sensor's reading,
+    taken at ``sample_time`` (1, s); ``frame`` (12, mm) the tool frame in
+    the world, which with the tool's pose in the sensor (flange) frame
+    ``tool`` turns the sensor in the world. Every ``period``:
+
+    * ``status`` (1): OK (0), STALE (1: the reading is older than
+      ``timeout_s``), NOT_FINITE (2) or TARING (3: before the tare at
+      ``tare_at_s``);
+    * ``compensated`` (6): the reading less the bias and less the tool's
+      weight at its orientation (``mass_kg`` at ``com_mm``, sensor frame):
+      the external wrench on the tool, about the flange origin, in the
+      flange frame;
+    * ``wrench`` (6): ``compensated`` through a first-order low-pass
+      (cutoff ``filter_hz``; 0: none) and a deadband (``deadband_n`` on
+      each force, ``deadband_nm`` on each torque: zero inside, shifted
+      outside so that it stays continuous); zero unless OK.
+
+    The bias is discrete state: ``tare`` (a service, with the arm at rest)
+    sets it from the reading now, less the tool's weight; with
+    ``tare_at_s`` (not None) that happens once, at that time. The other
+    values are numeric parameters (``set_param``), refused with the field
+    named when bad.
+    """
+
+    def __init__(self, *, tool=IDENTITY_FRAME, mass_kg=0.0,
+                 com_mm=(0.0, 0.0, 0.0), filter_hz=30.0, deadband_n=0.0,
+                 deadband_nm=0.0, timeout_s=0.05, tare_at_s=None,
+                 period=1e-3):
+        super().__init__()
+        self.set_name("ft_cond")
+        if not (np.isfinite(period) and period > 0):
+            raise ValueError(f"ft_cond: period must be > 0, got {period}")
+        self._period = float(period)
+        # The sensor's orientation in the tool frame.
+        self._R_TS = transform_from_frame(
+            tool, "ft_cond tool").rotation().inverse().matrix()
+        self._params = self.DeclareNumericParameter(BasicVector(
+            self._checked(np.zeros(_PARAMS), mass_kg=mass_kg, com_mm=com_mm,
+                          filter_hz=filter_hz, deadband_n=deadband_n,
+                          deadband_nm=deadband_nm, timeout_s=timeout_s,
+                          tare_at_s=tare_at_s)))
+        self._state = self.DeclareDiscreteState(np.r_[np.zeros(12), STALE])
+        self._wrench = self.DeclareVectorInputPort("wrench", 6)
+        self._sample_time = self.DeclareVectorInputPort("sample_time", 1)
+        self._frame = self.DeclareVectorInputPort("frame", 12)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
+        state = {self.discrete_state_ticket(self._state)}
+        self.DeclareVectorOutputPort("wrench", 6, self._calc_wrench,
+                                     prerequisites_of_calc=state | {
+                                         self.all_parameters_ticket()})
+        self.DeclareVectorOutputPort("compensated", 6,
+                                     self._calc_compensated)
+        self.DeclareVectorOutputPort(
+            "status", 1, lambda context, output: output.SetAtIndex(
+                0, context.get_discrete_state(self._state).GetAtIndex(
+                    _STATUS)), prerequisites_of_calc=state)
+
+    @staticmethod
+    def _checked(values, **fields) -> np.ndarray:
+        values = np.array(values, dtype=float)
+        for name, value in fields.items():
+            if value is None and name != "tare_at_s":
+                continue
+            if name == "com_mm":
+                com = np.asarray(value, dtype=float)
+                if com.shape != (3,) or not np.all(np.isfinite(com)):
+                    raise ValueError(f"ft_cond: com_mm must be 3 finite "
+                                     f"numbers, got {value}")
+                values[_COM] = com / 1000.0
+                continue
+            if name == "tare_at_s":
+                if value is not None and not (np.isfinite(value)
+                                              and value >= 0):
+                    raise ValueError(f"ft_cond: tare_at_s must be >= 0 or "
+                                     f"None, got {value}")
+                values[_TARE_AT] = -1.0 if value is None else value
+                continue
+            if not (np.isfinite(value) and value >= 0) or (
+                    name == "timeout_s" and value == 0):
+                raise ValueError(f"ft_cond: {name} must be "
+                                 f"{'> 0' if name == 'timeout_s' else '>= 0'}"
+                                 f", got {value}")
+            index = {"mass_kg": _MASS, "filter_hz": _FILTER_HZ,
+                     "deadband_n": _DEADBAND_N, "deadband_nm": _DEADBAND_NM,
+                     "timeout_s": _TIMEOUT}.get(name)
+            if index is None:
+                raise ValueError(f"ft_cond: unknown parameter {name!r}")
+            values[index] = value
+        return values
+
+    def set_param(self, context, **fields):
+        """Sets any of mass_kg, com_mm, filter_hz, deadband_n, deadband_nm,
+        timeout_s, tare_at_s in ``context``; ValueError naming the field
+        (every value kept) when one is bad."""
+        parameter = context.get_mutable_numeric_parameter(self._params)
+        parameter.SetFromVector(self._checked(parameter.CopyToVector(),
+                                              **fields))
+
+    def get_param(self, context) -> dict:
+        values = context.get_numeric_parameter(self._params).CopyToVector()
+        return dict(mass_kg=values[_MASS], com_mm=values[_COM] * 1000.0,
+                    filter_hz=values[_FILTER_HZ],
+                    deadband_n=values[_DEADBAND_N],
+                    deadband_nm=values[_DEADBAND_NM],
+                    timeout_s=values[_TIMEOUT],
+                    tare_at_s=None if values[_TARE_AT] < 0
+                    else values[_TARE_AT])
+
+    def tare(self, context):
+        """Takes the reading now, less the tool's weight, as the bias (the
+        arm at rest). ValueError (bias kept) if the reading is not finite."""
+        raw = self._wrench.Eval(context)
+        if not np.all(np.isfinite(raw)):
+            raise ValueError(f"ft_cond.tare: the reading is not finite "
+                             f"({raw}); bias kept")
+        state = context.get_mutable_discrete_state(self._state)
+        values = state.CopyToVector()
+        values[_BIAS] = raw - self._gravity(context)
+        state.SetFromVector(values)
+
+    def set_bias(self, context, bias):
+        values = context.get_discrete_state(self._state).CopyToVector()
+        values[_BIAS] = checked_wrench(bias, "ft_cond.set_bias: bias")
+        context.get_mutable_discrete_state(self._state).SetFromVector(values)
+
+    def get_bias(self, context) -> np.ndarray:
+        return context.get_discrete_state(self._state).CopyToVector()[_BIAS]
+
+    def _gravity(self, context) -> np.ndarray:
+        params = context.get_numeric_parameter(self._params).get_value()
+        if params[_MASS] == 0.0:
+            return np.zeros(6)
+        R_WT = self._frame.Eval(context)[:9].reshape(3, 3)
+        return GravityWrench(params[_MASS], params[_COM], R_WT @ self._R_TS)
+
+    def _calc_compensated(self, context, output):
+        bias = context.get_discrete_state(self._state).get_value()[_BIAS]
+        output.SetFromVector(self._wrench.Eval(context) - bias
+                             - self._gravity(context))
+
+    def _update(self, context, discrete_state):
+        values = context.get_discrete_state(self._state).CopyToVector()
+        params = context.get_numeric_parameter(self._params).get_value()
+        raw = self._wrench.Eval(context)
+        t = context.get_time()
+        if not np.all(np.isfinite(raw)):
+            values[_STATUS] = NOT_FINITE
+        elif t - self._sample_time.Eval(context)[0] > params[_TIMEOUT]:
+            values[_STATUS] = STALE
+        else:
+            tare_at = params[_TARE_AT]
+            if tare_at >= 0 and abs(t - tare_at) < 0.5 * self._period:
+                values[_BIAS] = raw - self._gravity(context)
+            elif tare_at >= 0 and t < tare_at:
+                values[_STATUS] = TARING
+                discrete_state.get_mutable_vector(
+                    self._state).SetFromVector(values)
+                return EventStatus.Succeeded()
+            compensated = raw - values[_BIAS] - self._gravity(context)
+            if values[_STATUS] != OK or params[_FILTER_HZ] == 0:
+                # A fresh start after a gap: no memory of the old readings.
+                values[_FILTERED] = compensated
+            else:
+                alpha = 1.0 - np.exp(-2 * np.pi * params[_FILTER_HZ]
+                                     * self._period)
+                values[_FILTERED] += alpha * (compensated
+                                              - values[_FILTERED])
+            values[_STATUS] = OK
+        discrete_state.get_mutable_vector(self._state).SetFromVector(values)
+        return EventStatus.Succeeded()
+
+    def _calc_wrench(self, context, output):
+        values = context.get_discrete_state(self._state).get_value()
+        if values[_STATUS] != OK:
+            output.SetFromVector(np.zeros(6))
+            return
+        params = context.get_numeric_parameter(self._params).get_value()
+        filtered = values[_FILTERED]
+        band = np.r_[[params[_DEADBAND_N]] * 3, [params[_DEADBAND_NM]] * 3]
+        output.SetFromVector(np.sign(filtered)
+                             * np.maximum(np.abs(filtered) - band, 0.0))
