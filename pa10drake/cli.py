@@ -50,7 +50,8 @@ def _collect_log(diagram, context):
         log = diagram.GetSubsystemByName(f"log_{name}").FindLog(context)
         arrays["t"] = log.sample_times()
         arrays[name] = log.data().T
-    for name in ("state", "min_distance", "active_constraints"):
+    for name in ("state", "min_distance", "active_constraints",
+                 "force_status", "stopped"):
         if name in arrays:
             arrays[name] = arrays[name][:, 0]
     return arrays

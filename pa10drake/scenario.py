@@ -206,7 +206,7 @@ class ForceSensor:
     bias: list[float] = field(default_factory=lambda: [0.0] * 6)
     noise_n: float = 0.0
     noise_nm: float = 0.0
-    tare_at_s: float | None = 0.2
+    tare_at_s: float | None = 0.3
     filter_hz: float = 30.0
     deadband_n: float = 0.0
     deadband_nm: float = 0.0

@@ -47,10 +47,12 @@ from pa10drake.systems.jacobian_inverse import default_row_scale
 # With the wrist sensor also: its raw reading, the conditioned wrench (both
 # sensor frame), the conditioning's status, force_stop's state, and with a
 # force task the measured wrench and the reference in its control frame at
-# the tool point (force, wrench_ref).
+# the tool point (force, wrench_ref) and its hand velocity (force_vel, world
+# frame, mm/s and rad/s).
 LOGGED_SIGNALS = ("th", "vel", "frame", "target", "state", "diagnostics",
                   "min_distance", "active_constraints", "wrench_raw",
-                  "wrench", "force_status", "stopped", "force", "wrench_ref")
+                  "wrench", "force_status", "stopped", "force", "wrench_ref",
+                  "force_vel")
 
 
 @contextlib.contextmanager
@@ -195,15 +197,18 @@ def MakeModel(scenario: Scenario) -> Pa10Model:
 
 
 def _tool_load(tool) -> tuple[float, np.ndarray]:
-    """The tool's mass (kg) and centre of gravity (m, flange frame)."""
+    """The tool's mass (kg) and centre of gravity (m, flange frame); a plain
+    Pose is a massless tool."""
+    mass = getattr(tool, "mass_kg", 0.0)
+    com_mm = getattr(tool, "com_mm", [0.0, 0.0, 0.0])
     with _scenario_field("tool"):
-        com = np.asarray(tool.com_mm, dtype=float)
-        if not (np.isfinite(tool.mass_kg) and tool.mass_kg >= 0):
-            raise ValueError(f"mass_kg must be >= 0, got {tool.mass_kg}")
+        com = np.asarray(com_mm, dtype=float)
+        if not (np.isfinite(mass) and mass >= 0):
+            raise ValueError(f"mass_kg must be >= 0, got {mass}")
         if com.shape != (3,) or not np.all(np.isfinite(com)):
             raise ValueError(f"com_mm must be 3 finite numbers, got "
-                             f"{tool.com_mm}")
-    return float(tool.mass_kg), com / 1000.0
+                             f"{com_mm}")
+    return float(mass), com / 1000.0
 
 
 def StartHandFrame(scenario: Scenario, model: Pa10Model | None = None
@@ -544,9 +549,10 @@ def _add_force_loop(builder, scenario, sensor, model, arm, coord_trans,
                 noise = builder.AddNamedSystem("ft_noise", RandomSource(
                     RandomDistribution.kGaussian, 6, period))
                 connect(noise.get_output_port(), source.GetInputPort("noise"))
+        tool_mass, tool_com = _tool_load(scenario.tool)
         conditioner = builder.AddSystem(WrenchConditioner(
-            tool=frame_from_transform(X_FT), mass_kg=scenario.tool.mass_kg,
-            com_mm=scenario.tool.com_mm, filter_hz=sensor.filter_hz,
+            tool=frame_from_transform(X_FT), mass_kg=tool_mass,
+            com_mm=tool_com * 1000.0, filter_hz=sensor.filter_hz,
             deadband_n=sensor.deadband_n, deadband_nm=sensor.deadband_nm,
             timeout_s=sensor.timeout_s, tare_at_s=sensor.tare_at_s,
             period=period))
@@ -690,6 +696,7 @@ def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
             signals["force"] = force.controller.GetOutputPort("wrench")
             signals["wrench_ref"] = force.controller.GetOutputPort(
                 "wrench_ref")
+            signals["force_vel"] = force.controller.GetOutputPort("vel")
         for name in filter(signals.__contains__, LOGGED_SIGNALS):
             logger = LogVectorOutput(signals[name], builder,
                                      scenario.time_step)

@@ -38,11 +38,12 @@ its x/y extent and not beyond the box's bottom face, the force is
 max(0, stiffness·δ + damping·dδ/dt) along the face's outward normal: it
 pushes, never pulls. Other obstacles are not touched.
 
-``timestamp`` is in ms since the process started, at least 1, and one more
-than the previous message's when two fall in the same millisecond: strictly
-increasing (hence ``--rate-hz`` at most 1000). After ``--nan-after`` seconds
-(by the same clock) every message carries NaN in ``fx``, to exercise a
-receiver's handling of a broken reading.
+``timestamp`` is in ms since the sensor started (``main`` was entered; a
+monotonic clock), at least 1, and one more than the previous message's when
+two fall in the same millisecond: strictly increasing (hence ``--rate-hz``
+at most 1000). From ``--nan-after`` seconds by the same clock every message
+carries NaN in ``fx``, to exercise a receiver's handling of a broken
+reading.
 """
 
 import argparse
@@ -103,6 +104,8 @@ class ContactPlane:
 
     @property
     def normal_W(self) -> np.ndarray:
+        # From matrix(), a copy: pydrake's col() is a view that does not
+        # keep its RotationMatrix alive.
         return self.X_WP.rotation().matrix()[:, 2]
 
     def depth(self, p_WT) -> float:

@@ -74,7 +74,7 @@ class AdmittanceController(LeafSystem):
     point: the output ``wrench`` (6) is the measured wrench moved there and
     expressed in that frame, ``wrench_ref`` (6) the reference in it. x is
     the hand's displacement from the pose where the loop started (the
-    anchor, taken at the first update), in the control frame (m, and the
+    anchor, taken at the first update with the reading OK), in the control frame (m, and the
     rotation vector in rad). Every ``period`` the velocity v advances
     exactly over the step for the wrench and x held (v → (F − F_ref −
     K x) / D with time constant M / D), then its change is capped by the
@@ -235,11 +235,11 @@ class AdmittanceController(LeafSystem):
     def _update(self, context, discrete_state):
         values = context.get_discrete_state(self._state).CopyToVector()
         frame = self._frame.Eval(context)
-        if not values[_ANCHORED]:
-            values[_ANCHOR], values[_ANCHORED] = frame, 1.0
         if self._status.Eval(context)[0] != OK:
             values[_V] = 0.0
         else:
+            if not values[_ANCHORED]:
+                values[_ANCHOR], values[_ANCHORED] = frame, 1.0
             values[_V], values[_CONTACT] = self._step(
                 context, frame, values[_ANCHOR], values[_V],
                 values[_CONTACT])
