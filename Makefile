@@ -43,6 +43,7 @@ test: $(STAMP)
 # hardware real time.
 bench: $(STAMP)
 	$(PY) benchmarks/step_cost.py
+	$(PY) benchmarks/force_step_cost.py
 	$(PY) benchmarks/callbacks.py
 	$(PY) benchmarks/scaling.py
 	$(PY) benchmarks/hardware_realtime.py

@@ -86,24 +86,67 @@ def _wait_for_ctrl_c(meshcat):
 
 
 def _waypoint_text(scenario, move, move_context):
-    """"waypoint i/n" of move, or "" when the target comes from sliders."""
-    from pa10drake.scenario import Waypoints
-    if not isinstance(scenario.target, Waypoints):
+    """"waypoint i/n" of move, or "" when the target comes from sliders or
+    the force task."""
+    from pa10drake.scenario import PressAndSlide, Waypoints
+    if not isinstance(scenario.target, Waypoints) or isinstance(
+            scenario.force_task, PressAndSlide):
         return ""
     return (f"waypoint {move.waypoint_index(move_context) + 1}/"
             f"{len(scenario.target.poses)}")
 
 
-def _run(simulator, scenario, move, move_context):
+class _ForceEvents:
+    """Prints, as they happen, the wrist sensor's changes of status (the
+    force loop holding for a stale or non-finite reading) and a protective
+    stop, one line per change."""
+
+    def __init__(self, diagram, context):
+        self._conditioner = diagram.GetSubsystemByName("ft_cond")
+        self._stop = diagram.GetSubsystemByName("force_stop")
+        self._conditioner_context = self._conditioner.GetMyContextFromRoot(
+            context)
+        self._stop_context = self._stop.GetMyContextFromRoot(context)
+        self._status = None
+        self._stopped = ""
+
+    def check(self, t):
+        from pa10drake.systems.wrench_conditioner import (
+            NOT_FINITE, OK, STALE, TARING)
+        status = int(self._conditioner.GetOutputPort("status").Eval(
+            self._conditioner_context)[0])
+        if status != self._status:
+            words = {
+                OK: "ok; the force loop runs",
+                TARING: "taring (keep the arm at rest); the force loop "
+                        "waits",
+                STALE: "reading stale (none within the timeout); the force "
+                       "loop holds (zero)",
+                NOT_FINITE: "reading not finite; the force loop holds "
+                            "(zero)"}[status]
+            print(f"t = {t:.3f} s: force sensor {words}", flush=True)
+            self._status = status
+        reason = self._stop.reason(self._stop_context)
+        if reason != self._stopped:
+            print(f"pa10drake: {reason}; the arm is stopped until reset"
+                  if reason else f"t = {t:.3f} s: protective stop reset",
+                  file=sys.stderr, flush=True)
+            self._stopped = reason
+
+
+def _run(simulator, scenario, move, move_context, events=None):
     """Advances to the scenario's duration, with a progress line when the
-    run is slower than real time; returns the wall time."""
+    run is slower than real time and the force events as they happen;
+    returns the wall time."""
     start = time.monotonic()
     last_report = start
     t = 0.0
     interactive = sys.stderr.isatty()
     while t < scenario.duration - 1e-9:
-        t = min(t + 0.1, scenario.duration)
+        t = min(t + (0.1 if events is None else 0.01), scenario.duration)
         simulator.AdvanceTo(t)
+        if events is not None:
+            events.check(t)
         now = time.monotonic()
         if now - last_report >= 1.0 and now - start > t * 1.05:
             last_report = now
@@ -122,7 +165,7 @@ def _execute(args, scenario, *, command) -> int:
     """Builds the scenario's diagram and runs it: `sim` and `hw` alike."""
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
     from pa10drake.plotting import PlotLog
-    from pa10drake.scenario import HardwareArm, PoseTeleop
+    from pa10drake.scenario import HardwareArm, PoseTeleop, PressAndSlide
     from pa10drake.station import MakeRmrcDiagram
 
     hardware = isinstance(scenario.arm, HardwareArm)
@@ -154,11 +197,16 @@ def _execute(args, scenario, *, command) -> int:
             f"is `pa10drake driver --emulate` running?") from None
     context = simulator.get_context()
     move = diagram.GetSubsystemByName(
-        "pose_slider" if isinstance(scenario.target, PoseTeleop) else "move")
+        "press_slide" if isinstance(scenario.force_task, PressAndSlide)
+        else "pose_slider" if isinstance(scenario.target, PoseTeleop)
+        else "move")
     move_context = move.GetMyContextFromRoot(context)
     late = _count_late_steps(simulator, scenario) if hardware else None
+    sensing = scenario.force_sensor is not None or \
+        scenario.force_task is not None
+    events = _ForceEvents(diagram, context) if sensing else None
 
-    wall = _run(simulator, scenario, move, move_context)
+    wall = _run(simulator, scenario, move, move_context, events)
     print(f"{command}: {scenario.duration:.1f} s in {wall:.1f} s "
           f"({scenario.duration / wall:.2f}× real time)")
     if late is not None:
@@ -185,6 +233,8 @@ def _execute(args, scenario, *, command) -> int:
                   f"{np.count_nonzero(active > 0)} of {active.size} steps "
                   f"(at most {int(active.max())} at once), arm stopped by "
                   f"the guard in {np.count_nonzero(active < 0)}")
+        if "force_status" in arrays:
+            _print_force_summary(arrays, scenario)
         if args.log is not None:
             np.savez(args.log, **arrays)
             print(f"log: {args.log}")
@@ -197,6 +247,44 @@ def _execute(args, scenario, *, command) -> int:
             print(f"plot: {args.plot}")
     _wait_for_ctrl_c(meshcat)
     return 0
+
+
+def _print_force_summary(arrays, scenario):
+    """The wrist sensor's run in a few lines: readings held back, the
+    protective stop, and with a force task the force error in contact."""
+    from pa10drake.systems.wrench_conditioner import (
+        NOT_FINITE, STALE, TARING)
+    status = arrays["force_status"]
+    print(f"force sensor: {np.count_nonzero(status == STALE)} steps stale, "
+          f"{np.count_nonzero(status == NOT_FINITE)} not finite, "
+          f"{np.count_nonzero(status == TARING)} taring (the force loop "
+          f"holds in all of them); largest external force "
+          f"{np.linalg.norm(arrays['wrench'][:, :3], axis=1).max():.1f} N")
+    stopped = arrays["stopped"]
+    if np.any(stopped > 0):
+        print(f"protective stop from t = "
+              f"{arrays['t'][np.argmax(stopped > 0)]:.3f} s")
+    if "force" not in arrays:
+        return
+    from pa10drake.station import _force_axes
+    axes = _force_axes(scenario.force_task) > 0
+    error = (arrays["force"] - arrays["wrench_ref"])[:, axes]
+    reference = arrays["wrench_ref"][:, axes]
+    # In contact: the reference is met within half of it, from the first
+    # time on (hand guiding: the push is the contact).
+    magnitude = np.abs(reference).max(axis=1)
+    touching = np.abs(arrays["force"][:, axes]).max(axis=1) > 0.5 * \
+        np.maximum(magnitude, 1.0)
+    if not np.any(touching):
+        print("force task: no contact")
+        return
+    first = np.argmax(touching)
+    window = error[first:]
+    print(f"force task: contact at t = {arrays['t'][first]:.3f} s; force "
+          f"error while in contact (measured − reference on the force "
+          f"axes): RMS {np.sqrt(np.mean(window ** 2)):.2f}, largest "
+          f"{np.abs(window).max():.2f} (N, N·m); the last second RMS "
+          f"{np.sqrt(np.mean(error[arrays['t'] > arrays['t'][-1] - 1] ** 2)):.2f}")
 
 
 def _count_late_steps(simulator, scenario):
@@ -266,7 +354,10 @@ def _add_run_arguments(command, *, default_scenario):
     command.add_argument("--log", metavar="F.npz", default=None,
                          help="write t, th, vel, frame, target, state, "
                               "diagnostics, min_distance and "
-                              "active_constraints arrays")
+                              "active_constraints arrays (with the wrist "
+                              "sensor also wrench_raw, wrench, "
+                              "force_status, stopped, and with a force "
+                              "task force, wrench_ref, force_vel)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -304,6 +395,12 @@ def _parser() -> argparse.ArgumentParser:
     hw.set_defaults(run=_hw, record=None, plot=None, rate=None)
 
     commands.add_parser(
+        "ft-sensor", add_help=False,
+        help="run the emulated wrist force/torque sensor process "
+             "(`pa10drake ft-sensor --help`)",
+        description="The emulated wrist force/torque sensor: lcmt_force_"
+                    "torque from the driver's measured angles.")
+    commands.add_parser(
         "driver", add_help=False,
         help="run the PA10 driver process (`pa10drake driver --help`)",
         description="The PA10 driver: the 1 kHz loop and all safety.")
@@ -335,6 +432,9 @@ def main(argv=None) -> int:
         # The driver process parses its own options.
         from pa10drake.driver.main import main as driver_main
         return driver_main(argv[1:])
+    if argv[:1] == ["ft-sensor"]:
+        from pa10drake.driver.ft_sensor import main as sensor_main
+        return sensor_main(argv[1:])
     args = parser.parse_args(argv)
     if args.command is None:
         args = parser.parse_args(["sim"] + argv)

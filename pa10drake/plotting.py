@@ -11,8 +11,11 @@ def PlotLog(log, filename, *, v_m=None, safety_distance=None,
     error and hand speed over time into ``filename`` (PNG or SVG).
 
     ``log`` is a mapping with t, th, vel, frame, target, state and, when
-    present, jinv's diagnostics (a panel) and the collision guard's
-    min_distance (a panel, against ``safety_distance``, mm)."""
+    present, jinv's diagnostics (a panel), the collision guard's
+    min_distance (a panel, against ``safety_distance``, mm) and the wrist
+    sensor's wrench (a panel: with a force task the measured force in its
+    control frame against the reference, else the external force's
+    magnitude)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -31,7 +34,9 @@ def PlotLog(log, filename, *, v_m=None, safety_distance=None,
 
     diagnostics = log["diagnostics"] if "diagnostics" in log else None
     distance = log["min_distance"] if "min_distance" in log else None
-    rows = 4 + (diagnostics is not None) + (distance is not None)
+    force = log["wrench"] if "wrench" in log else None
+    rows = 4 + (diagnostics is not None) + (distance is not None) + (
+        force is not None)
     fig, axes = plt.subplots(rows, 1, figsize=(9, 2.75 * rows), sharex=True)
     ax = axes[0]
     for i, name in enumerate(JOINT_NAMES):
@@ -81,6 +86,9 @@ def PlotLog(log, filename, *, v_m=None, safety_distance=None,
         scale.set_ylim(0, 1.05)
         scale.set_ylabel("velocity scale")
         ax.legend(loc="upper left")
+    if force is not None:
+        ax = axes[-1 - (distance is not None)]
+        _plot_force(ax, t, log)
     if distance is not None:
         ax = axes[-1]
         ax.plot(t, distance, label="smallest distance of the checked pairs")
@@ -93,3 +101,34 @@ def PlotLog(log, filename, *, v_m=None, safety_distance=None,
     fig.tight_layout()
     fig.savefig(filename, dpi=90)
     plt.close(fig)
+
+
+def _plot_force(ax, t, log):
+    """Force against reference on the axes the reference or the reading
+    uses, in the force task's control frame; without a task the external
+    force's magnitude (sensor)."""
+    status = np.asarray(log["force_status"])
+    if "force" in log:
+        force, reference = np.asarray(log["force"]), np.asarray(
+            log["wrench_ref"])
+        used = [i for i in range(3) if np.abs(reference[:, i]).max() > 0
+                or np.abs(force[:, i]).max() > 1.0] or [0, 1, 2]
+        for i in used:
+            line, = ax.plot(t, force[:, i], label=f"f{'xyz'[i]} measured")
+            ax.plot(t, reference[:, i], ls="--", color=line.get_color(),
+                    label=f"f{'xyz'[i]} reference")
+        ax.set_ylabel("force, control frame (N)")
+    else:
+        ax.plot(t, np.linalg.norm(np.asarray(log["wrench"])[:, :3], axis=1),
+                label="|external force|")
+        ax.set_ylabel("force (N)")
+    held = status != 0
+    if np.any(held):
+        ax.fill_between(t, 0, 1, where=held, color="0.85",
+                        transform=ax.get_xaxis_transform(),
+                        label="force loop holding (stale, not finite, tare)")
+    stopped = np.asarray(log["stopped"]) > 0
+    if np.any(stopped):
+        ax.axvline(t[np.argmax(stopped)], color="r", lw=1.0,
+                   label="protective stop")
+    ax.legend(loc="upper right", fontsize=8)

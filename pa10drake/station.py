@@ -289,8 +289,7 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
         with _scenario_field("force_task"):
             path = builder.AddSystem(PressAndSlidePath(
                 StartHandFrame(scenario, model), slide_mm=task.slide_mm,
-                speed_mm_s=task.slide_speed_mm_s, settle_s=task.settle_s,
-                period=scenario.time_step))
+                speed_mm_s=task.slide_speed_mm_s, settle_s=task.settle_s))
         return TargetPorts(path, path.GetOutputPort("frame"), None)
     if isinstance(config, Waypoints):
         poses = [_transform(pose, f"target.poses[{i}]")
@@ -441,8 +440,8 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
         connect(command, force.stop.GetInputPort("vel"))
         command = force.stop.GetOutputPort("vel")
         if isinstance(task, PressAndSlide):
-            connect(force.controller.GetOutputPort("contact"),
-                    target.system.GetInputPort("contact"))
+            connect(force.controller.GetOutputPort("contact_time"),
+                    target.system.GetInputPort("contact_time"))
     connect(command, arm.vel)
     pushes = None
     if scenario.pushes:

@@ -95,8 +95,11 @@ COMPONENTS = [
     ("j_jacob", JointJacobian, {"vel": 7}, {"y_jacob": 56}),
     ("move", MoveCommand, {"state": 1}, {"frame": 12}),
     ("vel_7dof", ArmSimulator, {"vel": 7}, {"th": 7, "th2": 7}),
-    ("vel_7dof", lambda: ArmSimulator(mode="dynamic"), {"vel": 7},
-     {"th": 7, "th2": 7}),
+    # Dynamic: the plant's applied forces in, its reaction forces out
+    # (abstract: size 0).
+    ("vel_7dof", lambda: ArmSimulator(mode="dynamic"),
+     {"vel": 7, "applied_spatial_force": 0},
+     {"th": 7, "th2": 7, "reaction_forces": 0}),
     ("integrator", JointIntegrator, {"vel": 7},
      {"position": 7, "state": 14}),
 ]

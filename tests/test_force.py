@@ -167,8 +167,8 @@ def test_press_and_slide_on_the_table_holds_10_n_while_sliding_200_mm():
     contact = times[np.argmax(normal > 0.5)]
     settled = (times > contact + 1.0)
     assert np.all(np.abs(normal[settled] - 10.0) < 1.0)
-    slide = diagram.GetSubsystemByName("press_slide")
-    t_c = slide.contact_time(slide.GetMyContextFromRoot(context))
+    controller = diagram.GetSubsystemByName("force_ctrl")
+    t_c = controller.contact_time(controller.GetMyContextFromRoot(context))
     sliding = (times > t_c + 1.0) & (times < t_c + 1.0 + 10.0)
     rms = np.sqrt(np.mean((normal[sliding] - 10.0) ** 2))
     assert rms < 1.0
@@ -395,3 +395,62 @@ def test_the_mixer_hands_axes_to_the_force_rows_in_the_tool_frame():
     scale = jinv.GetOutputPort("diagnostics").Eval(jinv_context)[
         DIAGNOSTICS_NAMES.index("velocity_scale")]
     np.testing.assert_allclose(achieved, wanted * scale, atol=1e-6)
+
+
+def conditioner_run(conditioner, readings, frame, sample_times=None):
+    """ft_cond stepped through ``readings`` (one per period) at ``frame``;
+    its outputs after each step."""
+    context = conditioner.CreateDefaultContext()
+    conditioner.GetInputPort("frame").FixValue(context, frame)
+    outputs = []
+    for k, raw in enumerate(readings):
+        t = k * 1e-3
+        context.SetTime(t)
+        conditioner.GetInputPort("wrench").FixValue(context, raw)
+        conditioner.GetInputPort("sample_time").FixValue(
+            context, [t if sample_times is None else sample_times[k]])
+        state = conditioner.EvalUniquePeriodicDiscreteUpdate(context)
+        context.SetDiscreteState(state)
+        outputs.append({name: conditioner.GetOutputPort(name).Eval(
+            context).copy() for name in ("wrench", "compensated", "status")})
+    return outputs
+
+
+def test_conditioning_compensates_filters_and_deadbands_as_specified():
+    rng = np.random.default_rng(7)
+    tool = frame_from_transform(LoadScenario().tool.transform())
+    R_TS = LoadScenario().tool.transform().rotation().inverse().matrix()
+    com = np.array([0.012, -0.004, 0.07])
+    for _ in range(5):
+        R_WT = RollPitchYaw(*rng.uniform(-3, 3, 3)).ToRotationMatrix()
+        frame = np.r_[R_WT.matrix().reshape(-1), rng.uniform(-500, 500, 3)]
+        external = rng.normal(size=6) * [5, 5, 5, 0.5, 0.5, 0.5]
+        bias = rng.normal(size=6)
+        weight = GravityWrench(1.3, com, R_WT.matrix() @ R_TS)
+        conditioner = WrenchConditioner(
+            tool=tool, mass_kg=1.3, com_mm=com * 1000, filter_hz=10.0,
+            deadband_n=0.5, deadband_nm=0.05, tare_at_s=0.002)
+        # Two steps at rest (the tare at 2 ms takes the bias), then the
+        # external wrench on top.
+        readings = [weight + bias] * 3 + [weight + bias + external] * 3
+        out = conditioner_run(conditioner, readings, frame)
+        assert [o["status"][0] for o in out[:2]] == [3, 3]  # TARING
+        np.testing.assert_allclose(out[2]["compensated"], 0, atol=1e-12)
+        np.testing.assert_allclose(out[3]["compensated"], external,
+                                   atol=1e-12)
+        # The low-pass: y += alpha (x - y), alpha = 1 - exp(-2 pi f dt).
+        alpha = 1 - np.exp(-2 * np.pi * 10.0 * 1e-3)
+        filtered = external * (1 - (1 - alpha) ** 3)
+        band = np.r_[[0.5] * 3, [0.05] * 3]
+        expected = np.sign(filtered) * np.maximum(np.abs(filtered) - band, 0)
+        np.testing.assert_allclose(out[5]["wrench"], expected, atol=1e-12)
+    # A stale reading: status STALE, wrench zero, compensated held.
+    conditioner = WrenchConditioner(filter_hz=0.0, timeout_s=0.002)
+    reading = np.array([1.0, 2, 3, 0.1, 0.2, 0.3])
+    out = conditioner_run(conditioner, [reading] * 5,
+                          frame_from_transform(StartHandFrame(LoadScenario())),
+                          sample_times=[0.0] * 5)
+    assert [o["status"][0] for o in out] == [OK, OK, OK, STALE, STALE]
+    np.testing.assert_allclose(out[2]["wrench"], reading)
+    assert np.all(out[4]["wrench"] == 0)
+    np.testing.assert_allclose(out[4]["compensated"], reading)

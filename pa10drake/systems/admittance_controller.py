@@ -3,11 +3,10 @@
 import numpy as np
 
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
-from pydrake.common.eigen_geometry import AngleAxis
 
+from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, transform_from_frame
-from pa10drake.systems.wrench_conditioner import OK
-from pa10drake.systems.wrench_sensor import checked_wrench
+from pa10drake.systems.wrench_sensor import checked_wrench, cross
 
 FRAMES = ("tool", "world")
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -18,20 +17,10 @@ _MASS, _DAMPING, _STIFFNESS, _REFERENCE = (slice(0, 6), slice(6, 12),
 _MAX_SPEED, _MAX_ANGULAR_SPEED, _MAX_ACCEL, _MAX_ANGULAR_ACCEL = 24, 25, 26, 27
 _APPROACH_AXIS, _APPROACH_SIGN, _APPROACH_SPEED, _CONTACT_N = 28, 29, 30, 31
 _PARAMS = 32
-# The discrete state's layout: the admittance's velocity (6, m/s and rad/s,
-# control frame), the anchor (12, the hand frame where the loop started,
-# world, mm), anchored (1), in contact (1).
-_V, _ANCHOR, _ANCHORED, _CONTACT = slice(0, 6), slice(6, 18), 18, 19
-
-
-def _rotation_vector(R) -> np.ndarray:
-    angle_axis = AngleAxis(R)
-    return angle_axis.angle() * angle_axis.axis()
-
-
-def _capped(v, limit) -> np.ndarray:
-    norm = np.linalg.norm(v)
-    return v * (limit / norm) if norm > limit else v
+# The memory (a discrete state group): the admittance's velocity (6, m/s and
+# rad/s, control frame), the anchor (12, the hand frame where the loop
+# started, world, mm), anchored (1). The contact time and the output
+# velocity are groups of their own, the output ports' (no callback).
 
 
 def DampingFromRatio(mass, stiffness, damping_ratio) -> np.ndarray:
@@ -63,7 +52,7 @@ class AdmittanceController(LeafSystem):
         - vel
         - wrench
         - wrench_ref
-        - contact
+        - contact_time
 
     ``wrench`` (6) is ft_cond's: the external wrench on the tool about the
     flange origin, in the flange (sensor) frame, N and N·m; ``status`` its
@@ -74,19 +63,20 @@ class AdmittanceController(LeafSystem):
     point: the output ``wrench`` (6) is the measured wrench moved there and
     expressed in that frame, ``wrench_ref`` (6) the reference in it. x is
     the hand's displacement from the pose where the loop started (the
-    anchor, taken at the first update with the reading OK), in the control frame (m, and the
-    rotation vector in rad). Every ``period`` the velocity v advances
-    exactly over the step for the wrench and x held (v → (F − F_ref −
-    K x) / D with time constant M / D), then its change is capped by the
-    accelerations and it by the speeds (linear and angular parts as
-    vectors). ``vel`` (6) is v in the world frame in the specification's
-    units: [mm/s; rad/s].
+    anchor, taken at the first update with the reading OK), in the control
+    frame (m, and the rotation vector in rad). Every ``period`` the
+    velocity v advances exactly over the step for the wrench and x held
+    (v → (F − F_ref − K x) / D with time constant M / D), then its change
+    is capped by the accelerations and it by the speeds (linear and angular
+    parts as vectors). ``vel`` (6) is v in the world frame in the specification's
+    units: [mm/s; rad/s], discrete state of the same update (one compiled
+    call, _kernels.admittance_step).
 
     With ``approach_axis`` (one of x y z -x -y -z of the control frame:
     the direction the tool presses in) the loop first moves along it at
     ``approach_speed`` (mm/s) until the surface pushes back with
-    ``contact_n`` (N); ``contact`` (1) latches 1 from then on, and the
-    admittance takes over.
+    ``contact_n`` (N); ``contact_time`` (1, s) latches that time (NaN
+    before), and the admittance takes over.
 
     Masses (kg, kg·m²), dampings (N·s/m, N·m·s/rad), stiffnesses (N/m,
     N·m/rad), the reference (N, N·m) and the caps (mm/s, rad/s, mm/s²,
@@ -112,7 +102,7 @@ class AdmittanceController(LeafSystem):
         self._tool_frame = control_frame == "tool"
         self._period = float(period)
         X_ST = transform_from_frame(tool, "force_ctrl tool")
-        self._R_TS = X_ST.rotation().inverse().matrix()
+        self._R_TS = X_ST.rotation().inverse().matrix().reshape(-1)
         self._p_ST = X_ST.translation()  # the tool point, sensor frame (m)
         if damping_ratio is not None:
             try:
@@ -137,25 +127,20 @@ class AdmittanceController(LeafSystem):
                           max_angular_acceleration=max_angular_acceleration,
                           approach_speed=approach_speed,
                           contact_n=contact_n)))
-        self._state = self.DeclareDiscreteState(np.zeros(20))
+        self._groups = [self.DeclareDiscreteState(BasicVector(initial))
+                        for initial in (np.zeros(19), [np.nan], np.zeros(6))]
         self._wrench = self.DeclareVectorInputPort("wrench", 6)
         self._status = self.DeclareVectorInputPort("status", 1)
         self._frame = self.DeclareVectorInputPort("frame", 12)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        state = self.discrete_state_ticket(self._state)
-        self.DeclareVectorOutputPort(
-            "vel", 6, self._calc_vel, prerequisites_of_calc={
-                state, self.input_port_ticket(self._frame.get_index())})
+        self.DeclareStateOutputPort("vel", self._groups[2])
         self.DeclareVectorOutputPort("wrench", 6, self._calc_wrench)
         self.DeclareVectorOutputPort(
             "wrench_ref", 6, lambda context, output: output.SetFromVector(
                 context.get_numeric_parameter(self._params).get_value()[
                     _REFERENCE]),
             prerequisites_of_calc={self.all_parameters_ticket()})
-        self.DeclareVectorOutputPort(
-            "contact", 1, lambda context, output: output.SetAtIndex(
-                0, context.get_discrete_state(self._state).GetAtIndex(
-                    _CONTACT)), prerequisites_of_calc={state})
+        self.DeclareStateOutputPort("contact_time", self._groups[1])
 
     @staticmethod
     def _checked(values, **fields) -> np.ndarray:
@@ -214,69 +199,31 @@ class AdmittanceController(LeafSystem):
                     approach_speed=values[_APPROACH_SPEED],
                     contact_n=values[_CONTACT_N])
 
-    def in_contact(self, context) -> bool:
-        return bool(context.get_discrete_state(self._state).GetAtIndex(
-            _CONTACT))
-
-    def _R_WC(self, frame) -> np.ndarray:
-        return frame[:9].reshape(3, 3) if self._tool_frame else np.eye(3)
-
-    def _control_wrench(self, context, frame) -> np.ndarray:
-        """The measured wrench about the tool point, control frame."""
-        F_S = self._wrench.Eval(context)
-        torque_T = F_S[3:] - np.cross(self._p_ST, F_S[:3])
-        R_CS = self._R_WC(frame).T @ frame[:9].reshape(3, 3) @ self._R_TS
-        return np.concatenate([R_CS @ F_S[:3], R_CS @ torque_T])
+    def contact_time(self, context) -> float:
+        """When the approach met the surface (s), NaN before."""
+        return context.get_discrete_state(self._groups[1]).GetAtIndex(0)
 
     def _calc_wrench(self, context, output):
-        output.SetFromVector(self._control_wrench(
-            context, self._frame.Eval(context)))
+        # The same as the compiled step's: about the tool point, in the
+        # control frame.
+        frame = self._frame.Eval(context)
+        F_S = self._wrench.Eval(context)
+        torque_T = F_S[3:] - cross(self._p_ST, F_S[:3])
+        R_WT = frame[:9].reshape(3, 3)
+        R_CS = self._R_TS.reshape(3, 3)
+        if not self._tool_frame:
+            R_CS = R_WT @ R_CS
+        output.SetFromVector(np.concatenate([R_CS @ F_S[:3],
+                                             R_CS @ torque_T]))
 
     def _update(self, context, discrete_state):
-        values = context.get_discrete_state(self._state).CopyToVector()
-        frame = self._frame.Eval(context)
-        if self._status.Eval(context)[0] != OK:
-            values[_V] = 0.0
-        else:
-            if not values[_ANCHORED]:
-                values[_ANCHOR], values[_ANCHORED] = frame, 1.0
-            values[_V], values[_CONTACT] = self._step(
-                context, frame, values[_ANCHOR], values[_V],
-                values[_CONTACT])
-        discrete_state.get_mutable_vector(self._state).SetFromVector(values)
+        # The compiled step (_kernels.admittance_step) does what the
+        # docstring says; every group starts as the context's.
+        _kernels.admittance_step(
+            self._wrench.Eval(context), self._status.Eval(context)[0],
+            self._frame.Eval(context), self._R_TS, self._p_ST,
+            context.get_numeric_parameter(self._params).get_value(),
+            self._tool_frame, self._period, context.get_time(),
+            *(discrete_state.get_mutable_vector(group).get_mutable_value()
+              for group in self._groups))
         return EventStatus.Succeeded()
-
-    def _step(self, context, frame, anchor, v, contact):
-        params = context.get_numeric_parameter(self._params).get_value()
-        dt = self._period
-        R_CW = self._R_WC(frame).T
-        R_WT, R_WA = frame[:9].reshape(3, 3), anchor[:9].reshape(3, 3)
-        x = np.concatenate([
-            R_CW @ (frame[9:] - anchor[9:]) / 1000.0,
-            R_CW @ _rotation_vector(R_WT @ R_WA.T)])
-        F = self._control_wrench(context, frame)
-        M, D, K = params[_MASS], params[_DAMPING], params[_STIFFNESS]
-        v_steady = (F - params[_REFERENCE] - K * x) / D
-        v_new = v_steady + (v - v_steady) * np.exp(-dt * D / M)
-        axis = int(params[_APPROACH_AXIS])
-        if axis >= 0 and not contact:
-            sign = params[_APPROACH_SIGN]
-            # The surface pushes back against the pressing direction.
-            if -sign * F[axis] >= params[_CONTACT_N]:
-                contact = 1.0
-            else:
-                v_new[axis] = sign * params[_APPROACH_SPEED] / 1000.0
-        change = np.concatenate([
-            _capped(v_new[:3] - v[:3], params[_MAX_ACCEL] / 1000.0 * dt),
-            _capped(v_new[3:] - v[3:], params[_MAX_ANGULAR_ACCEL] * dt)])
-        v_new = v + change
-        return np.concatenate([
-            _capped(v_new[:3], params[_MAX_SPEED] / 1000.0),
-            _capped(v_new[3:], params[_MAX_ANGULAR_SPEED])]), contact
-
-    def _calc_vel(self, context, output):
-        values = context.get_discrete_state(self._state).get_value()
-        R_WC = self._R_WC(self._frame.Eval(context))
-        v = values[_V]
-        output.SetFromVector(np.concatenate([R_WC @ v[:3] * 1000.0,
-                                             R_WC @ v[3:]]))

@@ -1,5 +1,7 @@
 """force_stop: the arm stops, and stays stopped, on an excessive force."""
 
+import math
+
 import numpy as np
 
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
@@ -92,8 +94,8 @@ class ProtectiveStop(LeafSystem):
             wrench = self._wrench.Eval(context)
             limit_n, limit_nm = context.get_numeric_parameter(
                 self._limits).get_value()
-            force, torque = (np.linalg.norm(wrench[:3]),
-                             np.linalg.norm(wrench[3:]))
+            force = math.sqrt(wrench[:3] @ wrench[:3])
+            torque = math.sqrt(wrench[3:] @ wrench[3:])
             if force > limit_n:
                 state[:] = FORCE, context.get_time(), force
             elif torque > limit_nm:

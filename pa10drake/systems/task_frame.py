@@ -1,9 +1,8 @@
 """task_frame: a Cartesian Jacobian sequence turned into a task frame."""
 
-import numpy as np
-
 from pydrake.systems.framework import LeafSystem
 
+from pa10drake import _kernels
 from pa10drake.pa10 import NUM_JOINTS
 
 _COLUMNS = NUM_JOINTS + 1
@@ -40,7 +39,6 @@ class TaskFrameRotation(LeafSystem):
                                      self._calc_y_jacob)
 
     def _calc_y_jacob(self, context, output):
-        rows = self._y_jacob.Eval(context).reshape(6, _COLUMNS)
-        R_CW = self._frame.Eval(context)[:9].reshape(3, 3).T
-        output.SetFromVector(np.vstack([R_CW @ rows[:3], R_CW @ rows[3:]])
-                             .reshape(-1))
+        _kernels.task_frame_rows(self._y_jacob.Eval(context),
+                                 self._frame.Eval(context),
+                                 output.get_mutable_value())

@@ -4,8 +4,9 @@ import numpy as np
 
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
+from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, transform_from_frame
-from pa10drake.systems.wrench_sensor import checked_wrench
+from pa10drake.systems.wrench_sensor import checked_wrench, cross
 
 # status: what the force loop may do with the reading.
 OK, STALE, NOT_FINITE, TARING = 0, 1, 2, 3
@@ -18,8 +19,10 @@ GRAVITY_W = np.array([0.0, 0.0, -9.81])
 _MASS, _COM, _FILTER_HZ, _DEADBAND_N, _DEADBAND_NM, _TIMEOUT, _TARE_AT = (
     0, slice(1, 4), 4, 5, 6, 7, 8)
 _PARAMS = 9
-# The discrete state's layout: bias (6), the filtered wrench (6), status.
-_BIAS, _FILTERED, _STATUS = slice(0, 6), slice(6, 12), 12
+# The memory's layout (a discrete state group): the bias, the filtered
+# wrench. The status, the compensated reading and the conditioned wrench are
+# groups of their own, the output ports' (no callback reads them out).
+_BIAS, _FILTERED = slice(0, 6), slice(6, 12)
 
 
 def GravityWrench(mass, com, R_WS) -> np.ndarray:
@@ -27,7 +30,7 @@ def GravityWrench(mass, com, R_WS) -> np.ndarray:
     at ``com`` (m, sensor frame) on a sensor turned R_WS in the world:
     [F_S, com × F_S] in the sensor frame."""
     F_S = R_WS.T @ (mass * GRAVITY_W)
-    return np.concatenate([F_S, np.cross(com, F_S)])
+    return np.concatenate([F_S, cross(com, F_S)])
 
 
 class WrenchConditioner(LeafSystem):
@@ -57,13 +60,16 @@ class WrenchConditioner(LeafSystem):
     * ``compensated`` (6): the reading less the bias and less the tool's
       weight at its orientation (``mass_kg`` at ``com_mm``, sensor frame):
       the external wrench on the tool, about the flange origin, in the
-      flange frame;
+      flange frame (unfiltered; held while stale or taring, the reading
+      itself when not finite);
     * ``wrench`` (6): ``compensated`` through a first-order low-pass
       (cutoff ``filter_hz``; 0: none) and a deadband (``deadband_n`` on
       each force, ``deadband_nm`` on each torque: zero inside, shifted
       outside so that it stays continuous); zero unless OK.
 
-    The bias is discrete state: ``tare`` (a service, with the arm at rest)
+    All three are discrete state, the update's (computed in one compiled
+    call, _kernels.wrench_step; GravityWrench is its reference). The bias
+    is discrete state too: ``tare`` (a service, with the arm at rest)
     sets it from the reading now, less the tool's weight; with
     ``tare_at_s`` (not None) that happens once, at that time. The other
     values are numeric parameters (``set_param``), refused with the field
@@ -79,29 +85,25 @@ class WrenchConditioner(LeafSystem):
         if not (np.isfinite(period) and period > 0):
             raise ValueError(f"ft_cond: period must be > 0, got {period}")
         self._period = float(period)
-        # The sensor's orientation in the tool frame.
+        # The sensor's orientation in the tool frame (row-major).
         self._R_TS = transform_from_frame(
-            tool, "ft_cond tool").rotation().inverse().matrix()
+            tool, "ft_cond tool").rotation().inverse().matrix().reshape(-1)
         self._params = self.DeclareNumericParameter(BasicVector(
             self._checked(np.zeros(_PARAMS), mass_kg=mass_kg, com_mm=com_mm,
                           filter_hz=filter_hz, deadband_n=deadband_n,
                           deadband_nm=deadband_nm, timeout_s=timeout_s,
                           tare_at_s=tare_at_s)))
-        self._state = self.DeclareDiscreteState(np.r_[np.zeros(12), STALE])
+        self._memory = self.DeclareDiscreteState(12)
+        self._groups = [self._memory] + [
+            self.DeclareDiscreteState(BasicVector(initial))
+            for initial in ([STALE], np.zeros(6), np.zeros(6))]
         self._wrench = self.DeclareVectorInputPort("wrench", 6)
         self._sample_time = self.DeclareVectorInputPort("sample_time", 1)
         self._frame = self.DeclareVectorInputPort("frame", 12)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
-        state = {self.discrete_state_ticket(self._state)}
-        self.DeclareVectorOutputPort("wrench", 6, self._calc_wrench,
-                                     prerequisites_of_calc=state | {
-                                         self.all_parameters_ticket()})
-        self.DeclareVectorOutputPort("compensated", 6,
-                                     self._calc_compensated)
-        self.DeclareVectorOutputPort(
-            "status", 1, lambda context, output: output.SetAtIndex(
-                0, context.get_discrete_state(self._state).GetAtIndex(
-                    _STATUS)), prerequisites_of_calc=state)
+        for name, group in zip(("status", "compensated", "wrench"),
+                               self._groups[1:]):
+            self.DeclareStateOutputPort(name, group)
 
     @staticmethod
     def _checked(values, **fields) -> np.ndarray:
@@ -161,69 +163,33 @@ class WrenchConditioner(LeafSystem):
         if not np.all(np.isfinite(raw)):
             raise ValueError(f"ft_cond.tare: the reading is not finite "
                              f"({raw}); bias kept")
-        state = context.get_mutable_discrete_state(self._state)
-        values = state.CopyToVector()
+        memory = context.get_mutable_discrete_state(self._memory)
+        values = memory.CopyToVector()
         values[_BIAS] = raw - self._gravity(context)
-        state.SetFromVector(values)
+        memory.SetFromVector(values)
 
     def set_bias(self, context, bias):
-        values = context.get_discrete_state(self._state).CopyToVector()
+        values = context.get_discrete_state(self._memory).CopyToVector()
         values[_BIAS] = checked_wrench(bias, "ft_cond.set_bias: bias")
-        context.get_mutable_discrete_state(self._state).SetFromVector(values)
+        context.get_mutable_discrete_state(self._memory).SetFromVector(values)
 
     def get_bias(self, context) -> np.ndarray:
-        return context.get_discrete_state(self._state).CopyToVector()[_BIAS]
+        return context.get_discrete_state(self._memory).CopyToVector()[_BIAS]
 
     def _gravity(self, context) -> np.ndarray:
         params = context.get_numeric_parameter(self._params).get_value()
-        if params[_MASS] == 0.0:
-            return np.zeros(6)
         R_WT = self._frame.Eval(context)[:9].reshape(3, 3)
-        return GravityWrench(params[_MASS], params[_COM], R_WT @ self._R_TS)
-
-    def _calc_compensated(self, context, output):
-        bias = context.get_discrete_state(self._state).get_value()[_BIAS]
-        output.SetFromVector(self._wrench.Eval(context) - bias
-                             - self._gravity(context))
+        return GravityWrench(params[_MASS], params[_COM],
+                             R_WT @ self._R_TS.reshape(3, 3))
 
     def _update(self, context, discrete_state):
-        values = context.get_discrete_state(self._state).CopyToVector()
-        params = context.get_numeric_parameter(self._params).get_value()
-        raw = self._wrench.Eval(context)
+        # Every group starts as the context's; the step writes them.
         t = context.get_time()
-        if not np.all(np.isfinite(raw)):
-            values[_STATUS] = NOT_FINITE
-        elif t - self._sample_time.Eval(context)[0] > params[_TIMEOUT]:
-            values[_STATUS] = STALE
-        else:
-            tare_at = params[_TARE_AT]
-            if tare_at >= 0 and abs(t - tare_at) < 0.5 * self._period:
-                values[_BIAS] = raw - self._gravity(context)
-            elif tare_at >= 0 and t < tare_at:
-                values[_STATUS] = TARING
-                discrete_state.get_mutable_vector(
-                    self._state).SetFromVector(values)
-                return EventStatus.Succeeded()
-            compensated = raw - values[_BIAS] - self._gravity(context)
-            if values[_STATUS] != OK or params[_FILTER_HZ] == 0:
-                # A fresh start after a gap: no memory of the old readings.
-                values[_FILTERED] = compensated
-            else:
-                alpha = 1.0 - np.exp(-2 * np.pi * params[_FILTER_HZ]
-                                     * self._period)
-                values[_FILTERED] += alpha * (compensated
-                                              - values[_FILTERED])
-            values[_STATUS] = OK
-        discrete_state.get_mutable_vector(self._state).SetFromVector(values)
+        _kernels.wrench_step(
+            self._wrench.Eval(context),
+            t - self._sample_time.Eval(context)[0], t, self._period,
+            self._frame.Eval(context), self._R_TS,
+            context.get_numeric_parameter(self._params).get_value(),
+            *(discrete_state.get_mutable_vector(group).get_mutable_value()
+              for group in self._groups))
         return EventStatus.Succeeded()
-
-    def _calc_wrench(self, context, output):
-        values = context.get_discrete_state(self._state).get_value()
-        if values[_STATUS] != OK:
-            output.SetFromVector(np.zeros(6))
-            return
-        params = context.get_numeric_parameter(self._params).get_value()
-        filtered = values[_FILTERED]
-        band = np.r_[[params[_DEADBAND_N]] * 3, [params[_DEADBAND_NM]] * 3]
-        output.SetFromVector(np.sign(filtered)
-                             * np.maximum(np.abs(filtered) - band, 0.0))

@@ -8,6 +8,12 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from pa10drake.pa10 import FORCE_SENSOR_JOINT_NAME
 
 
+def cross(a, b) -> np.ndarray:
+    """a × b of two 3-vectors (numpy's cross costs tens of µs on them)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]])
+
+
 def checked_wrench(values, name) -> np.ndarray:
     """``values`` as 6 finite numbers, or ValueError naming ``name``."""
     wrench = np.asarray(values, dtype=float).reshape(-1)

@@ -1,0 +1,72 @@
+"""The force loop on the real-arm path across processes: `pa10drake driver
+--emulate`, the emulated wrist sensor `pa10drake ft-sensor` (a contact plane
+at the table's top) and `pa10drake hw`, in a network namespace."""
+
+import numpy as np
+import pytest
+
+from test_hardware_processes import _can_unshare, in_namespace, pa10drake
+
+from pa10drake.systems.wrench_conditioner import NOT_FINITE, OK, STALE
+
+pytestmark = pytest.mark.skipif(
+    not _can_unshare(),
+    reason="cannot create a network namespace here (unshare -n needs "
+           "root or user namespaces)")
+
+SCENARIO = "diagrams/hardware_press.yaml"
+START = ["--initial-positions-deg", "0", "45", "0", "100", "0", "35", "0"]
+
+
+def press(tmp_path, duration, sensor_args):
+    log = tmp_path / "hw.npz"
+    result = in_namespace(
+        f"{pa10drake('driver', '--emulate', *START, '--duration', str(duration + 30))}"
+        f" > {tmp_path}/driver.out 2>&1 & "
+        f"{pa10drake('ft-sensor', SCENARIO, *sensor_args)}"
+        f" > {tmp_path}/sensor.out 2>&1 & "
+        f"sleep 1; {pa10drake('hw', SCENARIO, '--duration', str(duration), '--log', str(log))}; "
+        f"kill %1 %2; wait", timeout=240)
+    assert result.returncode == 0, result.stdout + result.stderr
+    return np.load(log), result.stdout + result.stderr
+
+
+def zero_within_two_periods(data, code):
+    """The force loop's output is zero from two steps after the first step
+    with ``code`` until the reading is OK again."""
+    status, t = data["force_status"], data["t"]
+    first = np.argmax(status == code)
+    assert status[first] == code
+    recovered = np.flatnonzero((status == OK) & (t > t[first]))
+    end = recovered[0] if recovered.size else t.size
+    assert np.all(data["force_vel"][first + 2:end] == 0.0)
+    return t[first]
+
+
+def test_press_and_slide_over_lcm_holds_the_force_and_a_silent_sensor_stops_it(
+        tmp_path):
+    # The sensor stops publishing after 10 s of its own clock: the loop
+    # must hold the force until then, and output zero once it is stale.
+    data, output = press(tmp_path, 12, ["--duration", "10"])
+    t, fz = data["t"], data["force"][:, 2]
+    in_contact = np.flatnonzero((fz > 5.0) & (data["force_status"] == OK))
+    contact = t[in_contact[0]]
+    stale = zero_within_two_periods(data, STALE)
+    assert "force sensor reading stale" in output
+    holding = (t > contact + 1.0) & (t < stale)
+    assert t[holding].ptp() > 2.0  # seconds of pressing to judge
+    assert np.all(np.abs(fz[holding] - 10.0) < 1.0)
+    assert np.sqrt(np.mean((fz[holding] - 10.0) ** 2)) < 1.0
+    # It slid while pressing (the slide starts 1 s after contact).
+    x = data["frame"][:, 9]
+    assert x[t < stale][-1] - x[np.searchsorted(t, contact)] > 15.0
+    assert data["min_distance"].min() >= 20.0 - 1e-6
+    assert np.all(data["stopped"] == 0)
+
+
+def test_a_non_finite_reading_over_lcm_stops_the_force_loop(tmp_path):
+    data, output = press(tmp_path, 6, ["--nan-after", "4"])
+    zero_within_two_periods(data, NOT_FINITE)
+    assert "force sensor reading not finite" in output
+    assert np.all(np.isfinite(data["vel"]))
+    assert np.all(data["stopped"] == 0)
