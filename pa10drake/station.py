@@ -31,7 +31,7 @@ from pa10drake.scenario import (
     Waypoints)
 from pa10drake.systems import (
     AdmittanceController, ArmSimulator, CollisionGuard, CoordinateTransform,
-    ElbowSwivel, ForceTorqueReceiver, ForwardKinematics, FrameController,
+    ElbowSwivel, ForceMarkers, ForceTorqueReceiver, ForwardKinematics, FrameController,
     JacobianInverse, JacobianTransform, JointJacobian, Mixer, MoveCommand,
     Pa10Display, Pa10Hardware, PoseSliders, PostureTask, PressAndSlidePath,
     ProtectiveStop, ScriptedPushes, TaskFrameRotation, VelocitySliders,
@@ -647,9 +647,35 @@ def _add_display(builder, systems, scenario, meshcat):
         builder.Connect(systems.guard.GetOutputPort("closest_pair"),
                         display.GetInputPort("closest_pair"))
     builder.Connect(arm.display_th, display.GetInputPort("th"))
-    if isinstance(scenario.target, PoseTeleop) or scenario.target.poses:
+    if isinstance(scenario.target, PoseTeleop) or scenario.target.poses or \
+            isinstance(scenario.force_task, PressAndSlide):
         builder.Connect(systems.move.GetOutputPort("frame"),
                         display.GetInputPort("target"))
+    if systems.force is not None:
+        _add_force_markers(builder, systems, scenario, meshcat)
+
+
+def _add_force_markers(builder, systems, scenario, meshcat):
+    """The measured force (and the force loop's reference) as arrows at the
+    sensor, the sensor's state in words in the page."""
+    from pa10drake.frames import frame_from_transform
+    force = systems.force
+    task = scenario.force_task
+    markers = builder.AddSystem(ForceMarkers(
+        meshcat, tool=frame_from_transform(scenario.tool.transform()),
+        control_frame="world" if task is None else task.frame,
+        newtons_per_metre=50.0))
+    connect = builder.Connect
+    connect(systems.coord_trans.GetOutputPort("out"),
+            markers.GetInputPort("frame"))
+    for name in ("wrench", "status"):
+        connect(force.conditioner.GetOutputPort(name),
+                markers.GetInputPort(name))
+    connect(force.stop.GetOutputPort("stopped"),
+            markers.GetInputPort("stopped"))
+    if force.controller is not None:
+        connect(force.controller.GetOutputPort("wrench_ref"),
+                markers.GetInputPort("wrench_ref"))
 
 
 def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,

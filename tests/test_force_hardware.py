@@ -22,20 +22,20 @@ def press(tmp_path, duration, sensor_args):
     log = tmp_path / "hw.npz"
     result = in_namespace(
         f"{pa10drake('driver', '--emulate', *START, '--duration', str(duration + 30))}"
-        f" > {tmp_path}/driver.out 2>&1 & "
+        f" > {tmp_path}/driver.out 2>&1 & DRIVER=$!; "
         f"{pa10drake('ft-sensor', SCENARIO, *sensor_args)}"
-        f" > {tmp_path}/sensor.out 2>&1 & "
+        f" > {tmp_path}/sensor.out 2>&1 & SENSOR=$!; "
         f"sleep 1; {pa10drake('hw', SCENARIO, '--duration', str(duration), '--log', str(log))}; "
-        f"kill %1 %2; wait", timeout=240)
+        f"kill $DRIVER $SENSOR; wait", timeout=120)
     assert result.returncode == 0, result.stdout + result.stderr
     return np.load(log), result.stdout + result.stderr
 
 
-def zero_within_two_periods(data, code):
+def zero_within_two_periods(data, code, after=0.0):
     """The force loop's output is zero from two steps after the first step
-    with ``code`` until the reading is OK again."""
+    with ``code`` (after ``after`` s) until the reading is OK again."""
     status, t = data["force_status"], data["t"]
-    first = np.argmax(status == code)
+    first = np.argmax((status == code) & (t > after))
     assert status[first] == code
     recovered = np.flatnonzero((status == OK) & (t > t[first]))
     end = recovered[0] if recovered.size else t.size
@@ -51,10 +51,10 @@ def test_press_and_slide_over_lcm_holds_the_force_and_a_silent_sensor_stops_it(
     t, fz = data["t"], data["force"][:, 2]
     in_contact = np.flatnonzero((fz > 5.0) & (data["force_status"] == OK))
     contact = t[in_contact[0]]
-    stale = zero_within_two_periods(data, STALE)
+    stale = zero_within_two_periods(data, STALE, after=contact)
     assert "force sensor reading stale" in output
     holding = (t > contact + 1.0) & (t < stale)
-    assert t[holding].ptp() > 2.0  # seconds of pressing to judge
+    assert np.ptp(t[holding]) > 2.0  # seconds of pressing to judge
     assert np.all(np.abs(fz[holding] - 10.0) < 1.0)
     assert np.sqrt(np.mean((fz[holding] - 10.0) ** 2)) < 1.0
     # It slid while pressing (the slide starts 1 s after contact).

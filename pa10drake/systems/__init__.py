@@ -7,6 +7,7 @@ from pa10drake.systems.coordinate_transform import CoordinateTransform
 from pa10drake.systems.display import Pa10Display
 from pa10drake.systems.display_markers import Pa10Markers
 from pa10drake.systems.elbow_swivel import ElbowSwivel
+from pa10drake.systems.force_markers import ForceMarkers
 from pa10drake.systems.force_torque_receiver import ForceTorqueReceiver
 from pa10drake.systems.forward_kinematics import ForwardKinematics
 from pa10drake.systems.hardware import Pa10Hardware
@@ -31,7 +32,7 @@ from pa10drake.systems.wrench_conditioner import WrenchConditioner
 from pa10drake.systems.wrench_sensor import WrenchSensor
 
 __all__ = [
-    "AdmittanceController", "ForceTorqueReceiver", "PressAndSlidePath",
+    "AdmittanceController", "ForceMarkers", "ForceTorqueReceiver", "PressAndSlidePath",
     "ProtectiveStop", "ScriptedPushes", "TaskFrameRotation",
     "WrenchConditioner", "WrenchSensor",
     "ArmSimulator", "CollisionGuard", "CoordinateTransform", "ElbowSwivel", "PostureTask", "ForwardKinematics",
