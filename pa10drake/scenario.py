@@ -68,7 +68,10 @@ class KinematicArm:
 @dataclasses.dataclass
 class DynamicArm:
     """vel_7dof, dynamic: a discrete MultibodyPlant servoed to the
-    command (tracking lag, gravity sag)."""
+    command (tracking lag, gravity sag), in contact with what it touches.
+    With Meshcat on Drake 1.56 or later, ctrl-drag on a body in the page
+    pulls it with ``mouse_stiffness`` N/m (0: off)."""
+    mouse_stiffness: float = 200.0
 
 
 @dataclasses.dataclass

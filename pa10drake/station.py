@@ -79,9 +79,10 @@ class ArmPorts:
     vel: InputPort  # the joint velocity command
     th: OutputPort  # angles for pa10fk, the tasks and jinv
     display_th: OutputPort  # angles for pa10disp
-    # The poses of the model's geometry when the arm steps the model's
-    # plant itself (the dynamic arm); else None, posed from display_th.
-    geometry_pose: OutputPort | None = None
+    # The model's SceneGraph's query when the arm holds it (the dynamic arm
+    # steps the model's plant, its contacts from that SceneGraph); else
+    # None, and the SceneGraph joins the diagram posed from display_th.
+    query_object: OutputPort | None = None
 
 
 @dataclasses.dataclass
@@ -127,7 +128,8 @@ class RmrcSystems:
     arm: ArmSimulator | Pa10Hardware
     joint_task: object  # feeds j_jacob: constant, sliders, posture, elbow
     guard: CollisionGuard | None  # None with collision: null
-    scene_graph: object  # the model's SceneGraph in the diagram, or None
+    # The model's SceneGraph's query output in the diagram, or None.
+    query_object: OutputPort | None
     arm_ports: ArmPorts
     model: Pa10Model  # the one PA10 model of this arm, shared
     force: ForceSystems | None = None  # the wrist sensor, if any
@@ -224,7 +226,7 @@ def StartHandFrame(scenario: Scenario, model: Pa10Model | None = None
         context) @ X_FT
 
 
-def _add_arm(builder, config, scenario, model, lcm) -> ArmPorts:
+def _add_arm(builder, config, scenario, model, lcm, meshcat) -> ArmPorts:
     if isinstance(config, HardwareArm):
         with _scenario_field("arm"):
             arm = builder.AddSystem(Pa10Hardware(
@@ -235,15 +237,23 @@ def _add_arm(builder, config, scenario, model, lcm) -> ArmPorts:
         return ArmPorts(arm, arm.GetInputPort("vel"), th, th)
     if not isinstance(config, (KinematicArm, DynamicArm)):
         raise ValueError(f"scenario: arm: unknown option {config!r}")
-    mode = "dynamic" if isinstance(config, DynamicArm) else "kinematic"
+    dynamic = isinstance(config, DynamicArm)
+    if dynamic and not (np.isfinite(config.mouse_stiffness)
+                        and config.mouse_stiffness >= 0):
+        raise ValueError(f"scenario: arm: mouse_stiffness must be >= 0, got "
+                         f"{config.mouse_stiffness}")
     with _scenario_field("initial_joint_angles_deg"):
         arm = builder.AddSystem(ArmSimulator(
-            mode=mode, initial_positions=scenario.initial_positions(),
-            time_step=scenario.time_step, plant=model.plant))
+            mode="dynamic" if dynamic else "kinematic",
+            initial_positions=scenario.initial_positions(),
+            time_step=scenario.time_step, plant=model.plant,
+            scene_graph=model.scene_graph if dynamic else None,
+            meshcat=meshcat, pushes=bool(scenario.pushes),
+            mouse_stiffness=config.mouse_stiffness if dynamic else 0.0))
     return ArmPorts(
         arm, arm.GetInputPort("vel"), arm.GetOutputPort("th2"),
-        arm.GetOutputPort("th"), arm.GetOutputPort("geometry_pose")
-        if isinstance(config, DynamicArm) else None)
+        arm.GetOutputPort("th"),
+        arm.GetOutputPort("query_object") if dynamic else None)
 
 
 def _add_joint_task(builder, config, scenario, model, meshcat
@@ -387,7 +397,7 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
         jinv = add(_make_jinv(scenario.jinv, scenario.frm_ctrl.k_pr,
                               force=task is not None))
     j_jacob = add(JointJacobian())
-    arm = _add_arm(named, scenario.arm, scenario, model, lcm)
+    arm = _add_arm(named, scenario.arm, scenario, model, lcm, meshcat)
     joint_task = _add_joint_task(named, scenario.joint_task, scenario, model,
                                  meshcat)
 
@@ -413,11 +423,11 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
         connect(arm.th, jinv.GetInputPort("th"))
     connect(arm.th, pa10fk.GetInputPort("th"))
     # The SceneGraph is in the diagram when something reads it at run
-    # time: the display, the dynamic arm's contacts (the guard reads the
-    # model's shapes and filters once, when built).
-    scene_graph = None
-    if meshcat is not None or arm.geometry_pose is not None:
-        scene_graph = _add_geometry(named, model, arm)
+    # time: the dynamic arm's contacts (the arm holds it), the display (the
+    # guard reads the model's shapes and filters once, when built).
+    query_object = arm.query_object
+    if meshcat is not None and query_object is None:
+        query_object = _add_geometry(named, model, arm)
     guard = None
     command = jinv.GetOutputPort("vel")
     if scenario.collision is not None:
@@ -456,7 +466,7 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
         move=target.system, frm_ctrl=frm_ctrl, coord_trans=coord_trans,
         pa10fk=pa10fk, tr_jacob=tr_jacob, mixer=mixer, jinv=jinv,
         j_jacob=j_jacob, arm=arm.system, joint_task=joint_task.system,
-        guard=guard, scene_graph=scene_graph, arm_ports=arm, model=model,
+        guard=guard, query_object=query_object, arm_ports=arm, model=model,
         force=force, pushes=pushes)
 
 
@@ -588,23 +598,17 @@ def _add_force_loop(builder, scenario, sensor, model, arm, coord_trans,
     return ForceSystems(source, conditioner, stop, controller)
 
 
-def _add_geometry(builder, model, arm):
-    """The model's SceneGraph in the diagram, posed by the dynamic arm's
-    plant itself (which gets its contacts from it), else from the arm's
-    angles (arm_geometry, on the model's plant outside the diagram)."""
+def _add_geometry(builder, model, arm) -> OutputPort:
+    """The model's SceneGraph in the diagram, posed from the arm's angles
+    (arm_geometry, on the model's plant outside the diagram); its query
+    output."""
     scene_graph = builder.AddNamedSystem("scene_graph", model.scene_graph)
-    geometry_pose = arm.geometry_pose
-    if geometry_pose is None:
-        to_pose = builder.AddNamedSystem(
-            "arm_geometry", MultibodyPositionToGeometryPose(model.plant))
-        builder.Connect(arm.display_th, to_pose.get_input_port())
-        geometry_pose = to_pose.get_output_port()
-    else:
-        builder.Connect(scene_graph.get_query_output_port(),
-                        arm.system.GetInputPort("geometry_query"))
-    builder.Connect(geometry_pose, scene_graph.get_source_pose_port(
+    to_pose = builder.AddNamedSystem(
+        "arm_geometry", MultibodyPositionToGeometryPose(model.plant))
+    builder.Connect(arm.display_th, to_pose.get_input_port())
+    builder.Connect(to_pose.get_output_port(), scene_graph.get_source_pose_port(
         model.plant.get_source_id()))
-    return scene_graph
+    return scene_graph.get_query_output_port()
 
 
 class _PrefixedBuilder:
@@ -641,8 +645,7 @@ def _add_display(builder, systems, scenario, meshcat):
     if isinstance(systems.arm, Pa10Hardware):
         builder.Connect(systems.arm.GetOutputPort("driver_state"),
                         display.GetInputPort("driver_state"))
-    builder.Connect(systems.scene_graph.get_query_output_port(),
-                    display.GetInputPort("query_object"))
+    builder.Connect(systems.query_object, display.GetInputPort("query_object"))
     if systems.guard is not None:
         builder.Connect(systems.guard.GetOutputPort("closest_pair"),
                         display.GetInputPort("closest_pair"))
@@ -685,8 +688,8 @@ def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
     ``scenario`` defaults to the embedded default tour. With ``meshcat``,
     pa10disp draws the arm (the arm's ``th``) and the target there, on the
     diagram's one PA10 model, whose SceneGraph joins the diagram as
-    ``scene_graph`` (posed by ``arm_geometry`` from the angles, or by the
-    dynamic arm's plant). With ``log``, vector loggers ``log_<name>``
+    ``scene_graph`` (posed by ``arm_geometry`` from the angles; the dynamic
+    arm holds it inside vel_7dof, posed by its plant). With ``log``, vector loggers ``log_<name>``
     record every step the signals LOGGED_SIGNALS names. With a
     ``!HardwareArm`` the arm is pa10vel (``lcm`` is an optional DrakeLcm to
     use); every other subsystem and connection is the same.

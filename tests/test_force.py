@@ -454,3 +454,17 @@ def test_conditioning_compensates_filters_and_deadbands_as_specified():
     np.testing.assert_allclose(out[2]["wrench"], reading)
     assert np.all(out[4]["wrench"] == 0)
     np.testing.assert_allclose(out[4]["compensated"], reading)
+
+
+def test_every_scenario_block_of_the_force_guide_builds():
+    from pathlib import Path
+    from pydrake.geometry import Meshcat
+    guide = (Path(__file__).resolve().parent.parent / "docs" / "force.md")
+    blocks = [block.split("```")[0] for block in
+              guide.read_text().split("```yaml\n")[1:]]
+    assert len(blocks) >= 4
+    meshcat = Meshcat()
+    for block in blocks:
+        diagram = MakeRmrcDiagram(LoadScenario(data=block), meshcat)
+        assert diagram.GetSubsystemByName("ft_cond") is not None, block
+        meshcat.DeleteAddedControls()

@@ -43,30 +43,38 @@ def zero_within_two_periods(data, code, after=0.0):
     return t[first]
 
 
-def test_press_and_slide_over_lcm_holds_the_force_and_a_silent_sensor_stops_it(
-        tmp_path):
-    # The sensor stops publishing after 10 s of its own clock: the loop
-    # must hold the force until then, and output zero once it is stale.
-    data, output = press(tmp_path, 12, ["--duration", "10"])
+def test_press_and_slide_over_lcm_holds_the_force(tmp_path):
+    data, output = press(tmp_path, 8, [])
     t, fz = data["t"], data["force"][:, 2]
-    in_contact = np.flatnonzero((fz > 5.0) & (data["force_status"] == OK))
-    contact = t[in_contact[0]]
-    stale = zero_within_two_periods(data, STALE, after=contact)
-    assert "force sensor reading stale" in output
-    holding = (t > contact + 1.0) & (t < stale)
-    assert np.ptp(t[holding]) > 2.0  # seconds of pressing to judge
+    assert np.all(data["force_status"][t > 0.31] == OK)
+    contact = t[np.argmax(fz > 5.0)]
+    holding = t > contact + 1.0
+    assert np.ptp(t[holding]) > 4.0
     assert np.all(np.abs(fz[holding] - 10.0) < 1.0)
     assert np.sqrt(np.mean((fz[holding] - 10.0) ** 2)) < 1.0
-    # It slid while pressing (the slide starts 1 s after contact).
+    # It slid while pressing: 60 mm, 1 s after contact, at 20 mm/s.
     x = data["frame"][:, 9]
-    assert x[t < stale][-1] - x[np.searchsorted(t, contact)] > 15.0
+    assert x[-1] - x[np.searchsorted(t, contact)] == pytest.approx(60.0,
+                                                                   abs=2.0)
     assert data["min_distance"].min() >= 20.0 - 1e-6
+    assert np.all(data["stopped"] == 0)
+    assert "force task: contact at" in output
+
+
+def test_a_silent_sensor_over_lcm_stops_the_force_loop(tmp_path):
+    # The sensor stops after 5 s of its own clock; the run's 7 s of
+    # diagram time take at least 7 s: the reading goes stale in it.
+    data, output = press(tmp_path, 7, ["--duration", "5"])
+    stale = zero_within_two_periods(data, STALE, after=0.31)
+    assert stale < 7.0
+    assert "force sensor reading stale" in output
     assert np.all(data["stopped"] == 0)
 
 
 def test_a_non_finite_reading_over_lcm_stops_the_force_loop(tmp_path):
     data, output = press(tmp_path, 6, ["--nan-after", "4"])
     zero_within_two_periods(data, NOT_FINITE)
+    assert not np.any(data["force_status"][data["t"] > 0.31] == STALE)
     assert "force sensor reading not finite" in output
     assert np.all(np.isfinite(data["vel"]))
     assert np.all(data["stopped"] == 0)

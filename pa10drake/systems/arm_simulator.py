@@ -2,9 +2,12 @@
 
 import numpy as np
 
+from pydrake.lcm import DrakeLcm
+from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.multibody.tree import PdControllerGains
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer
+from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
 
 from pa10drake.pa10 import (
     ACCELERATION_LIMITS, JOINT_NAMES, NUM_JOINTS, POSITION_LIMITS,
@@ -18,6 +21,11 @@ MODES = ("kinematic", "dynamic")
 SERVO_BANDWIDTH = 2 * np.pi * 8.0
 DYNAMIC_SPEED_MARGIN = 0.9
 DYNAMIC_POSITION_MARGIN = np.deg2rad(0.5)
+# Meshcat's mouse spring (Drake 1.56 and later): ctrl-drag pulls a body
+# with this stiffness (N/m).
+MOUSE_SPRING_AVAILABLE = hasattr(VisualizationConfig(),
+                                 "mouse_interaction_stiffness")
+MOUSE_STIFFNESS = 200.0
 
 
 class ArmSimulator(Diagram):
@@ -34,6 +42,7 @@ class ArmSimulator(Diagram):
         - th
         - th2
         - geometry_pose (dynamic mode, plant with geometry)
+        - query_object (dynamic mode with scene_graph)
         - reaction_forces (dynamic mode)
 
     ``th`` and ``th2`` carry the same joint angles (rad), as in the
@@ -41,7 +50,14 @@ class ArmSimulator(Diagram):
     with a plant registered with a SceneGraph (a Pa10Model's),
     ``geometry_pose`` is the plant's, for that SceneGraph, and
     ``geometry_query`` must get that SceneGraph's query output (the plant's
-    contacts). ``applied_spatial_force`` and ``reaction_forces`` are the
+    contacts). Given that ``scene_graph``, the arm holds it itself (the
+    plant's geometry wired inside) and offers its ``query_object`` instead
+    of those two ports; with ``meshcat`` too, where Drake has Meshcat's
+    mouse spring (1.56 and later), ctrl-drag on the page pulls the plant's
+    bodies with ``mouse_stiffness`` (N/m; 0: off), added to the pushes on
+    ``applied_spatial_force`` (with ``pushes``; without, that input is
+    not there). ``applied_spatial_force`` and
+    ``reaction_forces`` are the
     plant's own (Drake's ExternallyAppliedSpatialForce list in, the joints'
     reaction SpatialForce list out, indexed by JointIndex): pushes in, the
     wrist force/torque sensor's weld out.
@@ -65,7 +81,8 @@ class ArmSimulator(Diagram):
     """
 
     def __init__(self, mode="kinematic", initial_positions=None,
-                 time_step=1e-3, *, plant=None):
+                 time_step=1e-3, *, plant=None, scene_graph=None,
+                 meshcat=None, mouse_stiffness=MOUSE_STIFFNESS, pushes=True):
         super().__init__()
         if mode not in MODES:
             raise ValueError(f"vel_7dof: mode must be one of {MODES}, got "
@@ -97,11 +114,19 @@ class ArmSimulator(Diagram):
             builder.Connect(plant.get_state_output_port(),
                             split.get_input_port())
             position = split.get_output_port(0)
-            builder.ExportInput(plant.get_applied_spatial_force_input_port(),
-                                "applied_spatial_force")
             builder.ExportOutput(plant.get_reaction_forces_output_port(),
                                  "reaction_forces")
-            if plant.geometry_source_is_registered():
+            applied = plant.get_applied_spatial_force_input_port()
+            if scene_graph is not None:
+                _add_scene_graph(builder, plant, scene_graph)
+                if meshcat is not None and mouse_stiffness > 0 and \
+                        MOUSE_SPRING_AVAILABLE:
+                    applied = _add_mouse_spring(builder, plant, scene_graph,
+                                                meshcat, mouse_stiffness,
+                                                pushes)
+            if applied is not None:
+                builder.ExportInput(applied, "applied_spatial_force")
+            if scene_graph is None and plant.geometry_source_is_registered():
                 builder.ExportOutput(plant.get_geometry_pose_output_port(),
                                      "geometry_pose")
                 builder.ExportInput(plant.get_geometry_query_input_port(),
@@ -130,6 +155,44 @@ class ArmSimulator(Diagram):
                                                             context)
             self._plant.SetPositions(plant_context, np.asarray(q, float))
             self._plant.SetVelocities(plant_context, np.zeros(NUM_JOINTS))
+
+
+def _add_scene_graph(builder, plant, scene_graph):
+    """``plant``'s SceneGraph inside the arm: posed by the plant, its
+    contacts the plant's; its query output exported."""
+    builder.AddNamedSystem("scene_graph", scene_graph)
+    builder.Connect(plant.get_geometry_pose_output_port(),
+                    scene_graph.get_source_pose_port(plant.get_source_id()))
+    builder.Connect(scene_graph.get_query_output_port(),
+                    plant.get_geometry_query_input_port())
+    builder.ExportOutput(scene_graph.get_query_output_port(), "query_object")
+
+
+def _add_mouse_spring(builder, plant, scene_graph, meshcat, stiffness,
+                      pushes):
+    """Meshcat's mouse spring on ``plant`` (Drake's, through its
+    visualization config with nothing else published); with ``pushes``
+    beside an input for them, both reaching the plant through a
+    multiplexer. Returns that input (None without pushes)."""
+    config = VisualizationConfig(
+        mouse_interaction_stiffness=stiffness, publish_illustration=False,
+        publish_proximity=False, publish_contacts=False,
+        publish_inertia=False, enable_alpha_sliders=False)
+    # The config's LCM buses stay in memory: nothing is published.
+    ApplyVisualizationConfig(config, builder, plant=plant,
+                             scene_graph=scene_graph, meshcat=meshcat,
+                             lcm=DrakeLcm("memq://"))
+    if not pushes:
+        return None
+    spring = builder.GetSubsystemByName("meshcat_mouse_spring")
+    builder.Disconnect(spring.get_output_port(),
+                       plant.get_applied_spatial_force_input_port())
+    both = builder.AddNamedSystem(
+        "pushes_and_mouse", ExternallyAppliedSpatialForceMultiplexer(2))
+    builder.Connect(spring.get_output_port(), both.get_input_port(0))
+    builder.Connect(both.get_output_port(),
+                    plant.get_applied_spatial_force_input_port())
+    return both.get_input_port(1)
 
 
 def _servoed_plant(plant, time_step, q0):
