@@ -2146,6 +2146,39 @@ done:
     return result;
 }
 
+/* stop_step(wrench, limits, t, state): force_stop's periodic update in
+ * place on state = [reason, when, value]: while running (reason 0), a
+ * force |F| above limits[0] latches reason 1, a torque |τ| above limits[1]
+ * reason 2 (a reading that is not finite compares false: no stop). */
+static PyObject *stop_step(PyObject *self, PyObject *const *args,
+                           Py_ssize_t nargs)
+{
+    if (check_count(nargs, 4, "stop_step") < 0) {
+        return NULL;
+    }
+    Buffer b[3] = {{{0}}};
+    PyObject *result = NULL;
+    const double *w = vector(args[0], &b[0], 0, 6, "wrench", NULL);
+    const double *limits = w ? vector(args[1], &b[1], 0, 2, "limits", NULL)
+                             : NULL;
+    double t = limits ? PyFloat_AsDouble(args[2]) : 0.0;
+    double *state = limits && !PyErr_Occurred()
+        ? vector(args[3], &b[2], 1, 3, "state", NULL) : NULL;
+    if (state != NULL) {
+        double force = sqrt(w[0] * w[0] + w[1] * w[1] + w[2] * w[2]);
+        double torque = sqrt(w[3] * w[3] + w[4] * w[4] + w[5] * w[5]);
+        if (state[0] == 0.0 && force > limits[0]) {
+            state[0] = 1.0, state[1] = t, state[2] = force;
+        } else if (state[0] == 0.0 && torque > limits[1]) {
+            state[0] = 2.0, state[1] = t, state[2] = torque;
+        }
+        Py_INCREF(Py_None);
+        result = Py_None;
+    }
+    release(b, 3);
+    return result;
+}
+
 /* task_frame_rows(y_jacob, frame, out): the 6 rows [b_i, A_i] (8 columns)
  * of a world-frame hand sequence in the axes of frame's rotation R_WC
  * (R_WCᵀ on the linear rows and on the angular rows). */
@@ -2244,6 +2277,8 @@ static PyMethodDef methods[] = {
      METH_FASTCALL,
      "admittance_step(wrench, status, frame, R_TS, p_ST, params, "
      "tool_frame, period, t, memory, contact_time, vel)"},
+    {"stop_step", (PyCFunction)(void (*)(void))stop_step, METH_FASTCALL,
+     "stop_step(wrench, limits, t, state)"},
     {"task_frame_rows", (PyCFunction)(void (*)(void))task_frame_rows,
      METH_FASTCALL, "task_frame_rows(y_jacob, frame, out)"},
     {NULL, NULL, 0, NULL},

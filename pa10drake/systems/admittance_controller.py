@@ -224,6 +224,6 @@ class AdmittanceController(LeafSystem):
             self._frame.Eval(context), self._R_TS, self._p_ST,
             context.get_numeric_parameter(self._params).get_value(),
             self._tool_frame, self._period, context.get_time(),
-            *(discrete_state.get_mutable_vector(group).get_mutable_value()
+            *(discrete_state.get_mutable_value(group)
               for group in self._groups))
         return EventStatus.Succeeded()

@@ -1,11 +1,10 @@
 """force_stop: the arm stops, and stays stopped, on an excessive force."""
 
-import math
-
 import numpy as np
 
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
+from pa10drake import _kernels
 from pa10drake.pa10 import NUM_JOINTS
 
 RUNNING, FORCE, TORQUE = 0, 1, 2
@@ -44,6 +43,7 @@ class ProtectiveStop(LeafSystem):
         self._limits = self.DeclareNumericParameter(BasicVector(
             self._checked_limits(limit_n, limit_nm)))
         self._state = self.DeclareDiscreteState(np.zeros(3))
+        self._zero = np.zeros(NUM_JOINTS)
         self._vel = self.DeclareVectorInputPort("vel", NUM_JOINTS)
         self._wrench = self.DeclareVectorInputPort("wrench", 6)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._update)
@@ -89,22 +89,15 @@ class ProtectiveStop(LeafSystem):
         return ""
 
     def _update(self, context, discrete_state):
-        state = context.get_discrete_state(self._state).CopyToVector()
-        if state[_REASON] == RUNNING:
-            wrench = self._wrench.Eval(context)
-            limit_n, limit_nm = context.get_numeric_parameter(
-                self._limits).get_value()
-            force = math.sqrt(wrench[:3] @ wrench[:3])
-            torque = math.sqrt(wrench[3:] @ wrench[3:])
-            if force > limit_n:
-                state[:] = FORCE, context.get_time(), force
-            elif torque > limit_nm:
-                state[:] = TORQUE, context.get_time(), torque
-        discrete_state.get_mutable_vector(self._state).SetFromVector(state)
+        # The check, compiled (_kernels.stop_step), on the state's copy.
+        _kernels.stop_step(
+            self._wrench.Eval(context),
+            context.get_numeric_parameter(self._limits).get_value(),
+            context.get_time(), discrete_state.get_mutable_value(self._state))
         return EventStatus.Succeeded()
 
     def _calc_vel(self, context, output):
         if context.get_discrete_state(self._state).GetAtIndex(_REASON):
-            output.SetFromVector(np.zeros(NUM_JOINTS))
+            output.SetFromVector(self._zero)
         else:
             output.SetFromVector(self._vel.Eval(context))

@@ -190,6 +190,6 @@ class WrenchConditioner(LeafSystem):
             t - self._sample_time.Eval(context)[0], t, self._period,
             self._frame.Eval(context), self._R_TS,
             context.get_numeric_parameter(self._params).get_value(),
-            *(discrete_state.get_mutable_vector(group).get_mutable_value()
+            *(discrete_state.get_mutable_value(group)
               for group in self._groups))
         return EventStatus.Succeeded()
