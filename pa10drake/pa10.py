@@ -70,6 +70,9 @@ TOOL_CLEARANCE = 0.01
 # (on the flange) starts just beyond link7, 40 mm from link6.
 UNCHECKED_BODY_PAIRS = (("link5", "link7"), ("link6", TOOL_BODY_NAME))
 OBSTACLE_COLOUR = np.array([0.55, 0.45, 0.35, 0.6])
+# The tool's capsule is drawn too (it is what touches, and what the mouse
+# grabs to push the force loop).
+TOOL_COLOUR = np.array([0.30, 0.30, 0.33, 1.0])
 
 
 def CheckedJointAngles(q, *, what: str, limits=POSITION_LIMITS) -> np.ndarray:
@@ -202,7 +205,7 @@ def AddPa10CollisionWorld(plant: MultibodyPlant, instance: ModelInstanceIndex,
     """Adds, on an unfinalized ``plant`` holding the PA10 ``instance``, the
     tool body (TOOL_BODY_NAME: ``tool_mass`` kg at ``tool_com``, m in the
     flange frame) welded to the flange by the force/torque sensor's joint
-    FORCE_SENSOR_JOINT_NAME, its collision capsule (TOOL_RADIUS, from
+    FORCE_SENSOR_JOINT_NAME, its capsule (collision and visual; TOOL_RADIUS, from
     TOOL_CLEARANCE beyond the flange to the tool point of ``tool``, the tool
     frame in the flange frame) and the ``obstacles``, a sequence of (name,
     Shape, pose in the world), fixed to the world, drawn and collided
@@ -236,6 +239,9 @@ def AddPa10CollisionWorld(plant: MultibodyPlant, instance: ModelInstanceIndex,
         plant.RegisterCollisionGeometry(
             tool_body, X_FC, Capsule(TOOL_RADIUS, end - start), "tool",
             proximity)
+        plant.RegisterVisualGeometry(
+            tool_body, X_FC, Capsule(TOOL_RADIUS, end - start), "tool",
+            TOOL_COLOUR)
     for name, shape, X_WO in obstacles:
         plant.RegisterCollisionGeometry(plant.world_body(), X_WO, shape,
                                         f"obstacle/{name}", proximity)

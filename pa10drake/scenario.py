@@ -70,8 +70,10 @@ class DynamicArm:
     """vel_7dof, dynamic: a discrete MultibodyPlant servoed to the
     command (tracking lag, gravity sag), in contact with what it touches.
     With Meshcat on Drake 1.56 or later, ctrl-drag on a body in the page
-    pulls it with ``mouse_stiffness`` N/m (0: off)."""
-    mouse_stiffness: float = 200.0
+    pulls it: Drake's mouse spring, a force of the body's mass times
+    ``mouse_stiffness`` (1/s²; 0: off) times the drag (drag the tool, and
+    give it a mass, to push the force loop)."""
+    mouse_stiffness: float = 100.0
 
 
 @dataclasses.dataclass

@@ -21,11 +21,11 @@ MODES = ("kinematic", "dynamic")
 SERVO_BANDWIDTH = 2 * np.pi * 8.0
 DYNAMIC_SPEED_MARGIN = 0.9
 DYNAMIC_POSITION_MARGIN = np.deg2rad(0.5)
-# Meshcat's mouse spring (Drake 1.56 and later): ctrl-drag pulls a body
-# with this stiffness (N/m).
+# Meshcat's mouse spring (Drake 1.56 and later): ctrl-drag pulls a body with
+# its mass times this stiffness (1/s², Drake's default) times the drag.
 MOUSE_SPRING_AVAILABLE = hasattr(VisualizationConfig(),
                                  "mouse_interaction_stiffness")
-MOUSE_STIFFNESS = 200.0
+MOUSE_STIFFNESS = 100.0
 
 
 class ArmSimulator(Diagram):
@@ -54,7 +54,8 @@ class ArmSimulator(Diagram):
     plant's geometry wired inside) and offers its ``query_object`` instead
     of those two ports; with ``meshcat`` too, where Drake has Meshcat's
     mouse spring (1.56 and later), ctrl-drag on the page pulls the plant's
-    bodies with ``mouse_stiffness`` (N/m; 0: off), added to the pushes on
+    bodies with the body's mass times ``mouse_stiffness`` (1/s²; 0: off)
+    times the drag, added to the pushes on
     ``applied_spatial_force`` (with ``pushes``; without, that input is
     not there). ``applied_spatial_force`` and
     ``reaction_forces`` are the
