@@ -446,7 +446,8 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     force = None
     if sensor is not None:
         force = _add_force_loop(named, scenario, sensor, model, arm,
-                                coord_trans, pa10fk, mixer, X_WB, X_FT, lcm)
+                                coord_trans, pa10fk, mixer, X_WB, X_FT, lcm,
+                                meshcat)
         connect(command, force.stop.GetInputPort("vel"))
         command = force.stop.GetOutputPort("vel")
         if isinstance(task, PressAndSlide):
@@ -531,7 +532,7 @@ def _admittance(task, X_FT, period) -> AdmittanceController:
 
 
 def _add_force_loop(builder, scenario, sensor, model, arm, coord_trans,
-                    pa10fk, mixer, X_WB, X_FT, lcm) -> ForceSystems:
+                    pa10fk, mixer, X_WB, X_FT, lcm, meshcat) -> ForceSystems:
     """The wrist sensor (the dynamic arm's weld, or LCM from the sensor
     process on the real arm), ft_cond, force_stop, and with a force task
     force_ctrl → force_jacob (→ force_frame) → mixer.force."""
@@ -566,7 +567,8 @@ def _add_force_loop(builder, scenario, sensor, model, arm, coord_trans,
             timeout_s=sensor.timeout_s, tare_at_s=sensor.tare_at_s,
             period=period))
         stop = builder.AddSystem(ProtectiveStop(
-            limit_n=sensor.limit_n, limit_nm=sensor.limit_nm, period=period))
+            limit_n=sensor.limit_n, limit_nm=sensor.limit_nm, period=period,
+            meshcat=meshcat))
     connect(source.GetOutputPort("wrench"), conditioner.GetInputPort("wrench"))
     connect(source.GetOutputPort("sample_time"),
             conditioner.GetInputPort("sample_time"))

@@ -468,3 +468,33 @@ def test_every_scenario_block_of_the_force_guide_builds():
         diagram = MakeRmrcDiagram(LoadScenario(data=block), meshcat)
         assert diagram.GetSubsystemByName("ft_cond") is not None, block
         meshcat.DeleteAddedControls()
+
+
+def test_the_pages_reset_button_clears_a_protective_stop_clicked_after_it():
+    from pydrake.geometry import Meshcat
+    from pa10drake.systems.protective_stop import RESET_BUTTON
+    meshcat = Meshcat()
+    stop = ProtectiveStop(limit_n=50.0, meshcat=meshcat)
+    context = stop.CreateDefaultContext()
+    stop.GetInputPort("vel").FixValue(context, np.ones(7))
+    wrench = stop.GetInputPort("wrench")
+
+    def step(force):
+        wrench.FixValue(context, [force, 0, 0, 0, 0, 0])
+        context.SetDiscreteState(
+            stop.EvalUniquePeriodicDiscreteUpdate(context))
+        return stop.GetOutputPort("vel").Eval(context)
+
+    meshcat._InjectWebsocketMessage(msgpack_click(RESET_BUTTON))
+    assert np.all(step(10.0) == 1.0)      # running; an early click ...
+    assert np.all(step(80.0) == 0.0)      # trips
+    assert np.all(step(10.0) == 0.0)      # ... does not reset it
+    assert "above the limit 50 N" in stop.reason(context)
+    meshcat._InjectWebsocketMessage(msgpack_click(RESET_BUTTON))
+    assert np.all(step(10.0) == 1.0)      # a click after it does
+    assert stop.reason(context) == ""
+
+
+def msgpack_click(name):
+    import msgpack
+    return msgpack.packb({"type": "button", "name": name})

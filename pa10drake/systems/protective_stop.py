@@ -8,6 +8,7 @@ from pa10drake import _kernels
 from pa10drake.pa10 import NUM_JOINTS
 
 RUNNING, FORCE, TORQUE = 0, 1, 2
+RESET_BUTTON = "Reset protective stop"
 # The discrete state's layout: the reason (RUNNING until a stop), when, and
 # the force (N) or torque (N·m) that tripped it.
 _REASON, _WHEN, _VALUE = 0, 1, 2
@@ -34,15 +35,23 @@ class ProtectiveStop(LeafSystem):
     ``stopped`` (1) is FORCE (1) or TORQUE (2), RUNNING (0) before;
     ``reason`` says it in words. A reading that is not finite is no reading
     (ft_cond stops the force loop for it), not a stop. ``reset`` (a
-    service) clears the latch. The limits are numeric parameters.
+    service) clears the latch; with ``meshcat``, so does a click on its
+    button RESET_BUTTON after the stop (clicks before it do not count). The
+    limits are numeric parameters.
     """
 
-    def __init__(self, *, limit_n=150.0, limit_nm=15.0, period=1e-3):
+    def __init__(self, *, limit_n=150.0, limit_nm=15.0, period=1e-3,
+                 meshcat=None):
         super().__init__()
         self.set_name("force_stop")
         self._limits = self.DeclareNumericParameter(BasicVector(
             self._checked_limits(limit_n, limit_nm)))
         self._state = self.DeclareDiscreteState(np.zeros(3))
+        # The reset button's click count when the stop latched.
+        self._clicks = self.DeclareDiscreteState(1)
+        self._meshcat = meshcat
+        if meshcat is not None:
+            meshcat.AddButton(RESET_BUTTON)
         self._zero = np.zeros(NUM_JOINTS)
         self._vel = self.DeclareVectorInputPort("vel", NUM_JOINTS)
         self._wrench = self.DeclareVectorInputPort("wrench", 6)
@@ -90,10 +99,19 @@ class ProtectiveStop(LeafSystem):
 
     def _update(self, context, discrete_state):
         # The check, compiled (_kernels.stop_step), on the state's copy.
+        state = discrete_state.get_mutable_value(self._state)
+        was_running = state[_REASON] == RUNNING
         _kernels.stop_step(
             self._wrench.Eval(context),
             context.get_numeric_parameter(self._limits).get_value(),
-            context.get_time(), discrete_state.get_mutable_value(self._state))
+            context.get_time(), state)
+        if self._meshcat is not None and state[_REASON] != RUNNING:
+            clicks = self._meshcat.GetButtonClicks(RESET_BUTTON)
+            seen = discrete_state.get_mutable_value(self._clicks)
+            if was_running:
+                seen[0] = clicks
+            elif clicks > seen[0]:
+                state[:] = 0.0
         return EventStatus.Succeeded()
 
     def _calc_vel(self, context, output):
