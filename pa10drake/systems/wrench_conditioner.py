@@ -96,7 +96,9 @@ class WrenchConditioner(LeafSystem):
         self._memory = self.DeclareDiscreteState(12)
         self._groups = [self._memory] + [
             self.DeclareDiscreteState(BasicVector(initial))
-            for initial in ([STALE], np.zeros(6), np.zeros(6))]
+            # No reading yet: taring when a tare is due, else stale.
+            for initial in ([STALE if tare_at_s is None else TARING],
+                            np.zeros(6), np.zeros(6))]
         self._wrench = self.DeclareVectorInputPort("wrench", 6)
         self._sample_time = self.DeclareVectorInputPort("sample_time", 1)
         self._frame = self.DeclareVectorInputPort("frame", 12)
