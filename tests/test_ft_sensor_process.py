@@ -8,7 +8,6 @@ sensors' lcmt_force_torque."""
 
 import json
 import shlex
-import shutil
 import subprocess
 import sys
 import textwrap
@@ -19,6 +18,7 @@ import pytest
 from pydrake.math import RigidTransform, RollPitchYaw
 
 from dh_model import dh_flange_pose
+from test_hardware_processes import _can_unshare
 from pa10drake.driver.ft_sensor import (
     GRAVITY, EmulatedFtSensor, LcmFtSensorLoop)
 from pa10drake.lcmtypes import lcmt_pa10_status
@@ -193,16 +193,6 @@ def test_loop_publishes_nothing_before_a_valid_status():
 
 
 # The process, across LCM.
-
-def _can_unshare():
-    if shutil.which("unshare") is None or shutil.which("ip") is None:
-        return False
-    probe = subprocess.run(
-        ["unshare", "-n", "sh", "-c",
-         "ip link set lo up && ip route add 224.0.0.0/4 dev lo"],
-        capture_output=True)
-    return probe.returncode == 0
-
 
 # Plays the driver: starts the sensors, publishes each phase's status every
 # 2 ms until every sensor has sent the phase's count of readings, then
