@@ -25,7 +25,7 @@ pytestmark = [
     pytest.mark.skipif(chromium() is None,
                        reason="no Chromium here (apt-get install chromium)"),
 ]
-WIDTH, HEIGHT = 1000, 800
+WIDTH, HEIGHT = 480, 360  # small: software WebGL shares the two cores
 FIELD_OF_VIEW_DEG = 75.0  # Meshcat's perspective camera (vertical)
 
 
@@ -79,8 +79,8 @@ def test_ctrl_drag_on_the_tool_pushes_the_hand_under_hand_guiding():
         page.keyboard.down("Control")
         page.mouse.down()
         pressed = simulator.get_context().get_time()
-        for k in range(1, 21):  # 80 px towards world +x, then held
-            page.mouse.move(u + 4 * k, v)
+        for k in range(1, 21):  # 40 px (about 0.14 m) towards world +x, held
+            page.mouse.move(u + 2 * k, v)
             run_for(simulator, 0.05)
         run_for(simulator, 0.5)
         page.mouse.up()
