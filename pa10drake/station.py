@@ -26,7 +26,7 @@ from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, NUM_JOINTS, POSITION_LIMITS, Pa10Model, MakePa10Model)
 from pa10drake.scenario import (
     Box, CollisionParams, Cylinder, DynamicArm, ElbowSwing, ForceSensor,
-    HandGuiding, HardwareArm, JointTeleop, JointVelocities, KinematicArm,
+    HardwareArm, JointTeleop, JointVelocities, KinematicArm,
     LoadScenario, Posture, PoseTeleop, PressAndSlide, Scenario, Sphere,
     Waypoints)
 from pa10drake.systems import (

@@ -10,8 +10,8 @@ from pa10drake.pa10 import NUM_JOINTS
 RUNNING, FORCE, TORQUE = 0, 1, 2
 RESET_BUTTON = "Reset protective stop"
 # The discrete state's layout: the reason (RUNNING until a stop), when, and
-# the force (N) or torque (N·m) that tripped it.
-_REASON, _WHEN, _VALUE = 0, 1, 2
+# the force (N) or torque (N·m) that tripped it (stop_step writes them).
+_REASON = 0
 
 
 class ProtectiveStop(LeafSystem):

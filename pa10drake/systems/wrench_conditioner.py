@@ -22,7 +22,7 @@ _PARAMS = 9
 # The memory's layout (a discrete state group): the bias, the filtered
 # wrench. The status, the compensated reading and the conditioned wrench are
 # groups of their own, the output ports' (no callback reads them out).
-_BIAS, _FILTERED = slice(0, 6), slice(6, 12)
+_BIAS = slice(0, 6)  # then the filtered wrench (6)
 
 
 def GravityWrench(mass, com, R_WS) -> np.ndarray:

@@ -2,7 +2,6 @@
 
 import numpy as np
 
-from pydrake.common.value import AbstractValue
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from pa10drake.pa10 import FORCE_SENSOR_JOINT_NAME
