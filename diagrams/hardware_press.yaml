@@ -4,7 +4,7 @@
 #   pa10drake driver --emulate --initial-positions-deg 0 45 0 100 0 35 0
 #   pa10drake ft-sensor diagrams/hardware_press.yaml
 #   pa10drake hw diagrams/hardware_press.yaml
-duration: 8.0
+duration: 14.0
 initial_joint_angles_deg: [0.0, 45.0, 0.0, 100.0, 0.0, 35.0, 0.0]
 tool: {xyz_mm: [0.0, 0.0, 150.0], rpy_deg: [0.0, 180.0, -45.0],
        mass_kg: 0.5, com_mm: [0.0, 0.0, 60.0]}
@@ -20,6 +20,6 @@ force_sensor: {lcm_channel: PA10_FORCE_TORQUE, timeout_s: 0.05,
 force_task: !PressAndSlide
   force_n: 10.0
   axis: "-z"
-  slide_mm: [60.0, 0.0, 0.0]
+  slide_mm: [200.0, 0.0, 0.0]
   slide_speed_mm_s: 20.0
 meshcat: false

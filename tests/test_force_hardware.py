@@ -44,7 +44,7 @@ def zero_within_two_periods(data, code, after=0.0):
 
 
 def test_press_and_slide_over_lcm_holds_the_force(tmp_path):
-    data, output = press(tmp_path, 8, [])
+    data, output = press(tmp_path, 13, [])
     t, fz = data["t"], data["force"][:, 2]
     # On a loaded machine the sensor process may miss the 50 ms timeout
     # now and then: the loop holds through it (judged on the OK steps).
@@ -52,13 +52,20 @@ def test_press_and_slide_over_lcm_holds_the_force(tmp_path):
     assert np.mean(fresh[t > 0.31]) > 0.95
     contact = t[np.argmax(fz > 5.0)]
     holding = (t > contact + 1.0) & fresh
-    assert np.ptp(t[holding]) > 4.0
+    assert np.ptp(t[holding]) > 10.0
+    rms = np.sqrt(np.mean((fz[holding] - 10.0) ** 2))
+    print(f"\n  over LCM: contact at {contact:.3f} s; from 1 s after it "
+          f"{np.abs(fz[holding] - 10.0).max():.2f} N off at most, RMS "
+          f"{rms:.2f} N; {np.mean(fresh[t > 0.31]):.1%} of steps fresh")
     assert np.all(np.abs(fz[holding] - 10.0) < 1.0)
-    assert np.sqrt(np.mean((fz[holding] - 10.0) ** 2)) < 1.0
-    # It slid while pressing: 60 mm, 1 s after contact, at 20 mm/s.
+    assert rms < 1.0
+    # It slid 200 mm at 20 mm/s while pressing (from 1 s after contact).
     x = data["frame"][:, 9]
-    assert x[-1] - x[np.searchsorted(t, contact)] == pytest.approx(60.0,
-                                                                   abs=2.0)
+    assert x[-1] - x[np.searchsorted(t, contact)] == pytest.approx(
+        200.0, abs=2.0)
+    sliding = (t > contact + 4.0) & (t < contact + 10.0)
+    assert np.polyfit(t[sliding], x[sliding], 1)[0] == pytest.approx(
+        20.0, rel=0.05)
     assert data["min_distance"].min() >= 20.0 - 1e-6
     assert np.all(data["stopped"] == 0)
     assert "force task: contact at" in output
