@@ -57,13 +57,34 @@ def _collect_log(diagram, context):
     return arrays
 
 
+LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "::1")
+
+
 def _start_meshcat(scenario, args):
     if args.no_meshcat or not scenario.meshcat:
         if args.record:
             raise ValueError("--record needs Meshcat (drop --no-meshcat)")
         return None
-    from pydrake.geometry import StartMeshcat
-    meshcat = StartMeshcat()
+    from pydrake.geometry import Meshcat, MeshcatParams
+    from pa10drake.scenario import HardwareArm, JointTeleop, PoseTeleop
+    host = args.meshcat_host
+    if host not in LOOPBACK_HOSTS:
+        # The page's controls move the arm: on the real arm, opening them to
+        # the network takes a second yes.
+        teleop = isinstance(scenario.target, PoseTeleop) or isinstance(
+            scenario.joint_task, JointTeleop)
+        if isinstance(scenario.arm, HardwareArm) and teleop and \
+                not args.allow_remote_teleop:
+            raise ValueError(
+                f"--meshcat-host {host} opens the page, and its teleop "
+                f"controls of the real arm, to the network; add "
+                f"--allow-remote-teleop to mean it")
+        print(f"warning: Meshcat listens on {host}: anyone who reaches its "
+              f"port can open the page"
+              + (" and move the real arm" if isinstance(
+                  scenario.arm, HardwareArm) and teleop else ""),
+              file=sys.stderr, flush=True)
+    meshcat = Meshcat(MeshcatParams(host=host))
     # Look at the arm from the front-left, a little above its base.
     p_WB = np.asarray(scenario.base_in_world.xyz_mm) / 1000.0
     meshcat.SetCameraPose(camera_in_world=p_WB + [1.6, -1.6, 1.1],
@@ -351,6 +372,15 @@ def _add_run_arguments(command, *, default_scenario):
                          help="seconds to run (default: the scenario's)")
     command.add_argument("--no-meshcat", action="store_true",
                          help="run without the Meshcat display")
+    command.add_argument(
+        "--meshcat-host", default="localhost", metavar="HOST",
+        help="the interface Meshcat listens on (default localhost: only "
+             "this machine can open the page; '*' or an address opens it, "
+             "and its controls, to the network)")
+    command.add_argument(
+        "--allow-remote-teleop", action="store_true",
+        help="with `hw`, a teleop scenario and a --meshcat-host other than "
+             "localhost: yes, let the network's browsers drive the real arm")
     command.add_argument("--log", metavar="F.npz", default=None,
                          help="write t, th, vel, frame, target, state, "
                               "diagnostics, min_distance and "

@@ -2,8 +2,13 @@
 
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
+import pytest
+
+REPO = Path(__file__).resolve().parent.parent
+PA10DRAKE = [sys.executable, "-m", "pa10drake.cli"]
 
 
 def run(*args):
@@ -96,3 +101,46 @@ def test_scenario_text_overrides_the_file(tmp_path):
                  "--scenario-text", "{arm: !Flying {}}")
     assert result.returncode == 2
     assert "Flying" in result.stderr and "'arm'" in result.stderr
+
+
+PROBE = """
+import socket, sys, time
+def reaches(address):
+    try:
+        socket.create_connection((address, 7000), timeout=1).close()
+        return True
+    except OSError:
+        return False
+end = time.time() + 90
+while not reaches("127.0.0.1") and time.time() < end:
+    time.sleep(0.2)
+print("loopback", reaches("127.0.0.1"), "other", reaches("10.213.0.1"))
+"""
+
+
+@pytest.mark.parametrize("host, other_reaches", [(None, False), ("*", True)])
+def test_meshcat_listens_on_loopback_unless_asked(tmp_path, host,
+                                                  other_reaches):
+    from test_hardware_processes import _can_unshare, in_namespace, pa10drake
+    if not _can_unshare():
+        pytest.skip("cannot create a network namespace here")
+    probe = tmp_path / "probe.py"
+    probe.write_text(PROBE)
+    flags = ["--duration", "30", "--rate", "1"] + (
+        ["--meshcat-host", f"'{host}'"] if host else [])
+    result = in_namespace(
+        "ip addr add 10.213.0.1/32 dev lo && "  # a second, non-loopback address
+        f"{pa10drake('sim', *flags)} > {tmp_path}/sim.out 2>&1 & SIM=$!; "
+        f"{sys.executable} {probe}; kill $SIM; wait", timeout=150)
+    assert result.returncode == 0, result.stdout + result.stderr
+    assert f"loopback True other {other_reaches}" in result.stdout, (
+        result.stdout + (tmp_path / "sim.out").read_text())
+
+
+def test_the_real_arm_with_teleop_needs_a_second_yes_for_a_remote_page():
+    result = subprocess.run(
+        PA10DRAKE + ["hw", "diagrams/pose_teleop.yaml", "--meshcat-host",
+                     "0.0.0.0"],
+        capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert result.returncode == 2
+    assert "--allow-remote-teleop" in result.stderr
