@@ -22,6 +22,7 @@ from pydrake.systems.primitives import (
     ConstantVectorSource, LogVectorOutput, RandomSource)
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
+from pa10drake.frames import frame_from_transform
 from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, NUM_JOINTS, POSITION_LIMITS, Pa10Model, MakePa10Model)
 from pa10drake.scenario import (
@@ -501,7 +502,6 @@ def _in_tool_frame(builder, name, rows, coord_trans):
 
 def _admittance(task, X_FT, period) -> AdmittanceController:
     """force_ctrl for the scenario's force task."""
-    from pa10drake.frames import frame_from_transform
     tool = frame_from_transform(X_FT)
     if isinstance(task, PressAndSlide):
         if not (np.isfinite(task.force_n) and task.force_n > 0):
@@ -536,7 +536,6 @@ def _add_force_loop(builder, scenario, sensor, model, arm, coord_trans,
     """The wrist sensor (the dynamic arm's weld, or LCM from the sensor
     process on the real arm), ft_cond, force_stop, and with a force task
     force_ctrl → force_jacob (→ force_frame) → mixer.force."""
-    from pa10drake.frames import frame_from_transform
     connect = builder.Connect
     period = scenario.time_step
     with _scenario_field("force_sensor"):
@@ -663,7 +662,6 @@ def _add_display(builder, systems, scenario, meshcat):
 def _add_force_markers(builder, systems, scenario, meshcat):
     """The measured force (and the force loop's reference) as arrows at the
     sensor, the sensor's state in words in the page."""
-    from pa10drake.frames import frame_from_transform
     force = systems.force
     task = scenario.force_task
     markers = builder.AddSystem(ForceMarkers(
