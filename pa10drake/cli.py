@@ -60,19 +60,37 @@ def _collect_log(diagram, context):
 LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "::1")
 
 
+def _teleoperated(scenario) -> bool:
+    """Whether a person drives the arm from the page (sliders or pad)."""
+    from pa10drake.scenario import GamepadTeleop, JointTeleop, PoseTeleop
+    return isinstance(scenario.target, (PoseTeleop, GamepadTeleop)) or \
+        isinstance(scenario.joint_task, JointTeleop)
+
+
+def _target_name(scenario) -> str:
+    """The name of the system that gives frm_ctrl its target."""
+    from pa10drake.scenario import GamepadTeleop, PoseTeleop, PressAndSlide
+    if isinstance(scenario.force_task, PressAndSlide):
+        return "press_slide"
+    if isinstance(scenario.target, PoseTeleop):
+        return "pose_slider"
+    if isinstance(scenario.target, GamepadTeleop):
+        return "gamepad"
+    return "move"
+
+
 def _start_meshcat(scenario, args):
     if args.no_meshcat or not scenario.meshcat:
         if args.record:
             raise ValueError("--record needs Meshcat (drop --no-meshcat)")
         return None
     from pydrake.geometry import Meshcat, MeshcatParams
-    from pa10drake.scenario import HardwareArm, JointTeleop, PoseTeleop
+    from pa10drake.scenario import HardwareArm
     host = args.meshcat_host
     if host not in LOOPBACK_HOSTS:
         # The page's controls move the arm: on the real arm, opening them to
         # the network takes a second yes.
-        teleop = isinstance(scenario.target, PoseTeleop) or isinstance(
-            scenario.joint_task, JointTeleop)
+        teleop = _teleoperated(scenario)
         if isinstance(scenario.arm, HardwareArm) and teleop and \
                 not args.allow_remote_teleop:
             raise ValueError(
@@ -155,20 +173,35 @@ class _ForceEvents:
             self._stopped = reason
 
 
-def _run(simulator, scenario, move, move_context, events=None):
+# With a person at the controls a simulation more than this behind real time
+# (s) gives up the lag instead of running ahead to catch up.
+LAG_DROPPED_AFTER = 0.02
+
+
+def _run(simulator, scenario, move, move_context, events=None, *,
+         drop_lag=False):
     """Advances to the scenario's duration, with a progress line when the
     run is slower than real time and the force events as they happen;
-    returns the wall time."""
+    returns the wall time. With ``drop_lag`` (a person at the controls) a
+    run that falls behind real time restarts the simulator's pacing from
+    where it is, so an input held for T s of wall time moves the arm for at
+    most T s of simulated time."""
     start = time.monotonic()
     last_report = start
+    paced_from = (start, 0.0)  # wall and simulated time the pacing counts from
     t = 0.0
     interactive = sys.stderr.isatty()
+    step = 0.1 if events is None and not drop_lag else 0.01
     while t < scenario.duration - 1e-9:
-        t = min(t + (0.1 if events is None else 0.01), scenario.duration)
+        t = min(t + step, scenario.duration)
         simulator.AdvanceTo(t)
         if events is not None:
             events.check(t)
         now = time.monotonic()
+        if drop_lag and (now - paced_from[0]) - (t - paced_from[1]) > \
+                LAG_DROPPED_AFTER:
+            simulator.ResetStatistics()
+            paced_from = (now, t)
         if now - last_report >= 1.0 and now - start > t * 1.05:
             last_report = now
             line = (f"t = {t:6.1f} / {scenario.duration:.1f} s   "
@@ -186,7 +219,7 @@ def _execute(args, scenario, *, command) -> int:
     """Builds the scenario's diagram and runs it: `sim` and `hw` alike."""
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
     from pa10drake.plotting import PlotLog
-    from pa10drake.scenario import HardwareArm, PoseTeleop, PressAndSlide
+    from pa10drake.scenario import HardwareArm
     from pa10drake.station import MakeRmrcDiagram
 
     hardware = isinstance(scenario.arm, HardwareArm)
@@ -217,17 +250,15 @@ def _execute(args, scenario, *, command) -> int:
             f"{scenario.arm.lcm.lcm_url} within {scenario.arm.wait_timeout} s; "
             f"is `pa10drake driver --emulate` running?") from None
     context = simulator.get_context()
-    move = diagram.GetSubsystemByName(
-        "press_slide" if isinstance(scenario.force_task, PressAndSlide)
-        else "pose_slider" if isinstance(scenario.target, PoseTeleop)
-        else "move")
+    move = diagram.GetSubsystemByName(_target_name(scenario))
     move_context = move.GetMyContextFromRoot(context)
     late = _count_late_steps(simulator, scenario) if hardware else None
     sensing = scenario.force_sensor is not None or \
         scenario.force_task is not None
     events = _ForceEvents(diagram, context) if sensing else None
 
-    wall = _run(simulator, scenario, move, move_context, events)
+    wall = _run(simulator, scenario, move, move_context, events,
+                drop_lag=_teleoperated(scenario) and not hardware)
     print(f"{command}: {scenario.duration:.1f} s in {wall:.1f} s "
           f"({scenario.duration / wall:.2f}× real time)")
     if late is not None:

@@ -145,6 +145,24 @@ class PoseTeleop:
     starting at the hand's start pose (pose teleoperation)."""
 
 
+@dataclasses.dataclass
+class GamepadTeleop:
+    """A gamepad in the Meshcat page drives the hand (in move's place): the
+    left bumper held is the dead-man button (``deadman: false``: none), B
+    stops and holds, BACK switches between the world and the tool frame
+    (``frame``: the one to start in); sticks, triggers and the D-pad give
+    the twist (README: the mapping), with a radial ``deadzone``, up to
+    ``max_speed_mm_s`` and ``max_angular_speed`` (rad/s; null: frm_ctrl's
+    v_m and v_m / k_pr). One unchanged reading drives for at most
+    ``max_unchanged_s``."""
+    frame: str = "world"
+    deadzone: float = 0.1
+    deadman: bool = True
+    max_speed_mm_s: float | None = None
+    max_angular_speed: float | None = None
+    max_unchanged_s: float = 3.0
+
+
 # The world around the arm: obstacles (tagged union Obstacle.shape).
 
 @dataclasses.dataclass
@@ -342,7 +360,8 @@ class Scenario:
     jinv: InverseParams = field(default_factory=InverseParams)
     joint_task: JointVelocities | JointTeleop | Posture | ElbowSwing = field(
         default_factory=JointVelocities)
-    target: Waypoints | PoseTeleop = field(default_factory=Waypoints)
+    target: Waypoints | PoseTeleop | GamepadTeleop = field(
+        default_factory=Waypoints)
     arm: KinematicArm | DynamicArm | HardwareArm = field(
         default_factory=KinematicArm)
     obstacles: list[Obstacle] = field(default_factory=_default_obstacles)

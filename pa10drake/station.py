@@ -27,13 +27,13 @@ from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, NUM_JOINTS, POSITION_LIMITS, Pa10Model, MakePa10Model)
 from pa10drake.scenario import (
     Box, CollisionParams, Cylinder, DynamicArm, ElbowSwing, ForceSensor,
-    HardwareArm, JointTeleop, JointVelocities, KinematicArm,
+    GamepadTeleop, HardwareArm, JointTeleop, JointVelocities, KinematicArm,
     LoadScenario, Posture, PoseTeleop, PressAndSlide, Scenario, Sphere,
     Waypoints)
 from pa10drake.systems import (
     AdmittanceController, ArmSimulator, CollisionGuard, CoordinateTransform,
-    ElbowSwivel, ForceMarkers, ForceTorqueReceiver, ForwardKinematics, FrameController,
-    JacobianInverse, JacobianTransform, JointJacobian, Mixer, MoveCommand,
+    ElbowSwivel, ForceMarkers, ForceTorqueReceiver, ForwardKinematics,
+    FrameController, GamepadTarget, JacobianInverse, JacobianTransform, JointJacobian, Mixer, MoveCommand,
     Pa10Display, Pa10Hardware, PoseSliders, PostureTask, PressAndSlidePath,
     ProtectiveStop, ScriptedPushes, TaskFrameRotation, VelocitySliders,
     WrenchConditioner, WrenchSensor)
@@ -98,10 +98,12 @@ class JointTaskPorts:
 @dataclasses.dataclass
 class TargetPorts:
     """What a target adder provides: frm_ctrl's target frame, and move's
-    input for frm_ctrl's state (None for sliders, which do not advance)."""
-    system: MoveCommand | PoseSliders | PressAndSlidePath
+    input for frm_ctrl's state (None for sliders, which do not advance);
+    the gamepad's input for the current hand frame (else None)."""
+    system: MoveCommand | PoseSliders | PressAndSlidePath | GamepadTarget
     frame: OutputPort
     state: InputPort | None
+    cur_frm: InputPort | None = None
 
 
 @dataclasses.dataclass
@@ -118,7 +120,8 @@ class ForceSystems:
 @dataclasses.dataclass
 class RmrcSystems:
     """The systems AddRmrc added, by seed name, and what they share."""
-    move: MoveCommand | PoseSliders  # the target: waypoints or sliders
+    # The target: waypoints, sliders, the gamepad or the press-and-slide path.
+    move: MoveCommand | PoseSliders | GamepadTarget | PressAndSlidePath
     frm_ctrl: FrameController
     coord_trans: CoordinateTransform
     pa10fk: ForwardKinematics
@@ -293,10 +296,10 @@ def _add_joint_task(builder, config, scenario, model, meshcat
 def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
     task = scenario.force_task
     if isinstance(task, PressAndSlide):
-        if isinstance(config, PoseTeleop):
-            raise ValueError("scenario: target: !PoseTeleop and force_task: "
-                             "!PressAndSlide both set the hand's target; "
-                             "choose one")
+        if not isinstance(config, Waypoints):
+            raise ValueError(f"scenario: target: !{type(config).__name__} "
+                             f"and force_task: !PressAndSlide both set the "
+                             f"hand's target; choose one")
         with _scenario_field("force_task"):
             path = builder.AddSystem(PressAndSlidePath(
                 StartHandFrame(scenario, model), slide_mm=task.slide_mm,
@@ -313,6 +316,21 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
             sliders = builder.AddSystem(PoseSliders(
                 meshcat, StartHandFrame(scenario, model)))
             return TargetPorts(sliders, sliders.GetOutputPort("frame"), None)
+        if isinstance(config, GamepadTeleop):
+            if meshcat is None:
+                raise ValueError("!GamepadTeleop needs Meshcat (run without "
+                                 "--no-meshcat)")
+            limits = scenario.frm_ctrl
+            pad = builder.AddSystem(GamepadTarget(
+                meshcat, StartHandFrame(scenario, model),
+                max_speed_mm_s=config.max_speed_mm_s or limits.v_m,
+                max_angular_speed=(config.max_angular_speed
+                                   or limits.v_m / limits.k_pr),
+                lookahead=limits.k_pv, deadzone=config.deadzone,
+                deadman=config.deadman, control_frame=config.frame,
+                max_unchanged_s=config.max_unchanged_s))
+            return TargetPorts(pad, pad.GetOutputPort("frame"), None,
+                               pad.GetInputPort("cur_frm"))
         if not isinstance(config, Waypoints):
             raise ValueError(f"unknown option {config!r}")
         move = builder.AddSystem(MoveCommand(
@@ -354,7 +372,8 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     jinv when they take them). The base-in-world frame goes to coord_trans
     and tr_jacob, the tool to pa10fk, targets are in the world frame. One
     PA10 model (MakeModel) serves pa10fk, the dynamic arm and the elbow
-    task. ``!JointTeleop`` and ``!PoseTeleop`` need ``meshcat``; a
+    task. ``!JointTeleop``, ``!PoseTeleop`` and ``!GamepadTeleop`` need
+    ``meshcat``; a
     ``!HardwareArm`` uses ``lcm`` (a DrakeLcm) if given. ``prefix`` goes
     before every system's name, so several arms can share one builder (e.g.
     "arm1/", "arm2/"). Raises ValueError naming the scenario field a value
@@ -408,6 +427,8 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
         connect(frm_ctrl.GetOutputPort("state"), target.state)
     connect(pa10fk.GetOutputPort("frame"), coord_trans.GetInputPort("in"))
     connect(coord_trans.GetOutputPort("out"), frm_ctrl.GetInputPort("cur_frm"))
+    if target.cur_frm is not None:
+        connect(coord_trans.GetOutputPort("out"), target.cur_frm)
     connect(frm_ctrl.GetOutputPort("vel"), tr_jacob.GetInputPort("vel"))
     connect(pa10fk.GetOutputPort("jacob"), tr_jacob.GetInputPort("jacob"))
     cartesian_rows = tr_jacob.GetOutputPort("y_jacob")
@@ -651,7 +672,8 @@ def _add_display(builder, systems, scenario, meshcat):
         builder.Connect(systems.guard.GetOutputPort("closest_pair"),
                         display.GetInputPort("closest_pair"))
     builder.Connect(arm.display_th, display.GetInputPort("th"))
-    if isinstance(scenario.target, PoseTeleop) or scenario.target.poses or \
+    if not isinstance(scenario.target, Waypoints) or \
+            scenario.target.poses or \
             isinstance(scenario.force_task, PressAndSlide):
         builder.Connect(systems.move.GetOutputPort("frame"),
                         display.GetInputPort("target"))

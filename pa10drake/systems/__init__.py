@@ -10,6 +10,7 @@ from pa10drake.systems.elbow_swivel import ElbowSwivel
 from pa10drake.systems.force_markers import ForceMarkers
 from pa10drake.systems.force_torque_receiver import ForceTorqueReceiver
 from pa10drake.systems.forward_kinematics import ForwardKinematics
+from pa10drake.systems.gamepad_target import GamepadTarget
 from pa10drake.systems.hardware import Pa10Hardware
 from pa10drake.systems.hardware_command_sender import Pa10CommandSender
 from pa10drake.systems.hardware_status_receiver import Pa10StatusReceiver
@@ -36,7 +37,7 @@ __all__ = [
     "ProtectiveStop", "ScriptedPushes", "TaskFrameRotation",
     "WrenchConditioner", "WrenchSensor",
     "ArmSimulator", "CollisionGuard", "CoordinateTransform", "ElbowSwivel", "PostureTask", "ForwardKinematics",
-    "FrameController", "JacobianInverse", "JacobianTransform",
+    "FrameController", "GamepadTarget", "JacobianInverse", "JacobianTransform",
     "JointIntegrator", "JointJacobian", "Mixer", "MoveCommand", "Pa10Display",
     "Pa10CommandSender", "Pa10Hardware", "Pa10Markers", "Pa10StatusReceiver",
     "PoseSliders", "SPEC_DEFAULT_CHANNEL", "VelocitySliders",
