@@ -230,6 +230,65 @@ def StartHandFrame(scenario: Scenario, model: Pa10Model | None = None
         context) @ X_FT
 
 
+@dataclasses.dataclass
+class Workspace:
+    """Where the tool point can go (world frame, mm): within ``reach`` of
+    the shoulder (S2's axis) and above ``floor`` (the top of the obstacle
+    under the base plus the safety distance, else the sphere's bottom)."""
+    shoulder: np.ndarray
+    reach: float
+    floor: float
+
+    def ranges(self) -> list:
+        """(low, high) for x, y, z: the box around the reachable part of
+        the sphere."""
+        low = self.shoulder - self.reach
+        high = self.shoulder + self.reach
+        low[2] = max(low[2], self.floor)
+        return [(float(a), float(b)) for a, b in zip(low, high)]
+
+    def shortfall(self, p_mm) -> float:
+        """How far (mm) the point ``p_mm`` lies outside (0 inside)."""
+        beyond = np.linalg.norm(np.asarray(p_mm) - self.shoulder) - self.reach
+        return float(max(beyond, self.floor - p_mm[2], 0.0))
+
+
+def ReachableWorkspace(scenario: Scenario, model: Pa10Model | None = None
+                       ) -> Workspace:
+    """The scenario's Workspace: the stretched arm's tool point from the
+    shoulder gives the reach; the obstacles under the base the floor."""
+    model = model if model is not None else MakeModel(scenario)
+    plant = model.plant
+    context = plant.CreateDefaultContext()
+    plant.SetPositions(context, np.zeros(NUM_JOINTS))
+    shoulder = plant.GetJointByName("S2").frame_on_child().CalcPoseInWorld(
+        context).translation() * 1000.0
+    X_FT = _transform(scenario.tool, "tool")
+    tool = (plant.GetFrameByName(FLANGE_FRAME_NAME).CalcPoseInWorld(context)
+            @ X_FT).translation() * 1000.0
+    reach = float(np.linalg.norm(tool - shoulder))
+    base = np.asarray(scenario.base_in_world.xyz_mm, dtype=float)
+    safety = (scenario.collision or CollisionParams()).safety_distance_mm
+    floor = shoulder[2] - reach
+    for _, shape, X_WO in ObstacleGeometries(scenario):
+        half = np.abs(X_WO.rotation().matrix()) @ _half_extents(shape)
+        centre = X_WO.translation()
+        top = (centre[2] + half[2]) * 1000.0
+        under = np.all(np.abs(base[:2] / 1000.0 - centre[:2]) <= half[:2])
+        if under and top <= base[2] + 1e-6:
+            floor = max(floor, top + safety)
+    return Workspace(shoulder, reach, floor)
+
+
+def _half_extents(shape) -> np.ndarray:
+    """Half the axis-aligned box around a Box, Sphere or Cylinder (m)."""
+    if isinstance(shape, geometry.Box):
+        return np.array([shape.width(), shape.depth(), shape.height()]) / 2
+    if isinstance(shape, geometry.Sphere):
+        return np.full(3, shape.radius())
+    return np.array([shape.radius(), shape.radius(), shape.length() / 2])
+
+
 def _add_arm(builder, config, scenario, model, lcm, meshcat) -> ArmPorts:
     if isinstance(config, HardwareArm):
         with _scenario_field("arm"):
@@ -314,8 +373,10 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
                 raise ValueError("!PoseTeleop needs Meshcat (run without "
                                  "--no-meshcat)")
             sliders = builder.AddSystem(PoseSliders(
-                meshcat, StartHandFrame(scenario, model)))
-            return TargetPorts(sliders, sliders.GetOutputPort("frame"), None)
+                meshcat, StartHandFrame(scenario, model),
+                ranges_mm=_slider_ranges(scenario, model)))
+            return TargetPorts(sliders, sliders.GetOutputPort("frame"), None,
+                               sliders.GetInputPort("cur_frm"))
         if isinstance(config, GamepadTeleop):
             if meshcat is None:
                 raise ValueError("!GamepadTeleop needs Meshcat (run without "
@@ -339,6 +400,14 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
             period=scenario.time_step))
         return TargetPorts(move, move.GetOutputPort("frame"),
                            move.GetInputPort("state"))
+
+
+def _slider_ranges(scenario, model) -> list:
+    """The pose sliders' ranges: the reachable workspace, widened to hold
+    the start."""
+    start = StartHandFrame(scenario, model).translation() * 1000.0
+    return [(min(low, p), max(high, p)) for (low, high), p in zip(
+        ReachableWorkspace(scenario, model).ranges(), start)]
 
 
 def _make_jinv(params, k_pr, *, force=False) -> JacobianInverse:
@@ -662,7 +731,8 @@ def _add_display(builder, systems, scenario, meshcat):
         tool=scenario.tool.transform(), model=systems.model,
         safety_distance=collision.safety_distance_mm,
         influence_distance=collision.influence_distance_mm,
-        held_margin=0.0 if limits is None else np.deg2rad(limits.margin_deg)))
+        held_margin=0.0 if limits is None else np.deg2rad(limits.margin_deg),
+        workspace=ReachableWorkspace(scenario, systems.model)))
     builder.Connect(systems.command(), display.GetInputPort("vel"))
     if isinstance(systems.arm, Pa10Hardware):
         builder.Connect(systems.arm.GetOutputPort("driver_state"),

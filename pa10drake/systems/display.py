@@ -41,13 +41,14 @@ class Pa10Display(Diagram):
     a fading trail. ``vel`` (7, rad/s, the command reaching the arm) and
     ``driver_state`` (pa10vel's) go to LimitMarkers: bands on the joints
     held at a position limit (less ``held_margin``) or running at a speed
-    limit, a ring at the base for the driver's state.
+    limit, a ring at the base for the driver's state. With ``workspace``
+    (a station.Workspace) a target out of reach is marked red.
     """
 
     def __init__(self, meshcat, *, base_in_world=IDENTITY_FRAME,
                  tool=IDENTITY_FRAME, prefix="pa10disp",
                  publish_period=1 / 64, model=None, safety_distance=20.0,
-                 influence_distance=100.0, held_margin=0.0):
+                 influence_distance=100.0, held_margin=0.0, workspace=None):
         super().__init__()
         builder = DiagramBuilder()
         X_WB = transform_from_frame(base_in_world, "pa10disp base_in_world")
@@ -86,7 +87,7 @@ class Pa10Display(Diagram):
             meshcat, base_in_world=base_in_world, prefix=prefix,
             publish_period=2 * publish_period,
             safety_distance=safety_distance,
-            influence_distance=influence_distance))
+            influence_distance=influence_distance, workspace=workspace))
         builder.Connect(fk.GetOutputPort("frame"),
                         markers.GetInputPort("tool_frame"))
         if th is None:

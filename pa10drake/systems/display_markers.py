@@ -36,6 +36,14 @@ def AddTriad(meshcat, path, *, length=0.1, radius=0.004, opacity=1.0):
             X.rotation(), X.translation() * length))
 
 
+def _rod(a, b) -> tuple[RigidTransform, float]:
+    """The pose and length of a rod (along its z) from a to b."""
+    length = np.linalg.norm(b - a)
+    R = (RotationMatrix.MakeFromOneVector((b - a) / length, 2)
+         if length > 1e-9 else RotationMatrix())
+    return RigidTransform(R, (a + b) / 2), max(length, 1e-9)
+
+
 class Pa10Markers(LeafSystem):
     """Draws the target frame, the tool frame and the tool point's trail.
 
@@ -49,10 +57,13 @@ class Pa10Markers(LeafSystem):
 
     ``tool_frame`` (12, base frame, mm; pa10fk's ``frame``) and ``target``
     (12, world frame, mm; move's ``frame``) are drawn as triads;
-    ``closest_pair`` (7, mm; the collision guard's) as a line between its
-    two witness points with a dot at each, shown while its distance is
-    below ``influence_distance`` (mm), orange, red once within 1 mm of
-    ``safety_distance`` (the guard holds it there); the tool
+    ``closest_pair`` (7, mm; the collision guard's) as a rod between its
+    two witness points with a ball at each (30 mm across: 6 px or more at
+    Meshcat's default distance), shown while its distance is below
+    ``influence_distance`` (mm), orange, red once within 1 mm of
+    ``safety_distance`` (the guard holds it there). With ``workspace`` (a
+    station.Workspace) a target out of the arm's reach gets a red ball
+    around it. The tool
     point leaves a trail of ``trail_segments`` segments of
     ``segment_seconds`` each, older ones fainter. Drawing happens in a
     periodic publish event, timed into Meshcat's recording when one is on.
@@ -63,7 +74,8 @@ class Pa10Markers(LeafSystem):
     def __init__(self, meshcat, *, base_in_world=IDENTITY_FRAME,
                  prefix="pa10disp", publish_period=1 / 32,
                  trail_segments=8, segment_seconds=2.0,
-                 safety_distance=20.0, influence_distance=100.0):
+                 safety_distance=20.0, influence_distance=100.0,
+                 workspace=None):
         super().__init__()
         self.set_name("markers")
         self._meshcat = meshcat
@@ -80,14 +92,16 @@ class Pa10Markers(LeafSystem):
         self._trail = []
         self._trail_start = 0.0
         self._closest_drawn = (None, None, None)
+        self._workspace = workspace
         self.DeclarePeriodicPublishEvent(publish_period, 0.0, self._draw)
         self.DeclareInitializationPublishEvent(self._start)
         AddTriad(meshcat, f"{prefix}/tool", length=0.08, radius=0.003)
         AddTriad(meshcat, f"{prefix}/target", length=0.12, radius=0.005,
                  opacity=0.6)
-        for end in ("a", "b"):
-            meshcat.SetObject(f"{prefix}/closest_pair/{end}", Sphere(0.006),
-                              _NEAR_COLOUR)
+        meshcat.SetObject(f"{prefix}/target/out_of_reach", Sphere(0.03),
+                          Rgba(0.9, 0.0, 0.0, 0.45))
+        meshcat.SetProperty(f"{prefix}/target/out_of_reach", "visible",
+                            False)
         meshcat.SetProperty(f"{prefix}/closest_pair", "visible", False)
 
     def _start(self, context):
@@ -110,6 +124,10 @@ class Pa10Markers(LeafSystem):
                                       True, t)
             self._meshcat.SetTransform(f"{self._prefix}/target",
                                        transform_from_frame(target), t)
+            if self._workspace is not None:
+                self._meshcat.SetProperty(
+                    f"{self._prefix}/target/out_of_reach", "visible",
+                    self._workspace.shortfall(target[9:]) > 0, t)
         else:
             self._meshcat.SetProperty(f"{self._prefix}/target", "visible",
                                       False, t)
@@ -134,13 +152,23 @@ class Pa10Markers(LeafSystem):
         ends = closest[1:].reshape(2, 3) / MM_PER_M
         colour = (_HELD_COLOUR if closest[0] <= self._safety + 1.0
                   else _NEAR_COLOUR)
+        if colour is not drawn_colour:
+            # Browsers draw lines one pixel wide: a rod and two balls.
+            for end in ("a", "b"):
+                self._meshcat.SetObject(f"{path}/{end}", Sphere(0.015),
+                                        colour)
+            # Unit length, scaled to the pair's distance.
+            self._meshcat.SetObject(f"{path}/rod/bar", Cylinder(0.006, 1.0),
+                                    colour)
         if (colour is not drawn_colour or drawn_ends is None
                 or np.abs(ends - drawn_ends).max() > 5e-4):
-            self._meshcat.SetLine(f"{path}/line", ends.T, line_width=4.0,
-                                  rgba=colour)
             for end, point in zip("ab", ends):
                 self._meshcat.SetTransform(f"{path}/{end}",
                                            RigidTransform(point), t)
+            X_WR, length = _rod(*ends)
+            self._meshcat.SetTransform(f"{path}/rod", X_WR, t)
+            self._meshcat.SetProperty(f"{path}/rod/bar", "scale",
+                                      [1.0, 1.0, length], t)
             drawn_colour, drawn_ends = colour, ends
         self._closest_drawn = (True, drawn_colour, drawn_ends)
 
