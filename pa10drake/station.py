@@ -335,8 +335,10 @@ def _add_joint_task(builder, config, scenario, model, meshcat
             if meshcat is None:
                 raise ValueError("!JointTeleop needs Meshcat (run without "
                                  "--no-meshcat)")
-            slider = builder.AddSystem(VelocitySliders(meshcat))
-            return JointTaskPorts(slider, slider.GetOutputPort("out"), None)
+            slider = builder.AddSystem(VelocitySliders(
+                meshcat, home=scenario.initial_positions()))
+            return JointTaskPorts(slider, slider.GetOutputPort("out"),
+                                  slider.GetInputPort("th"))
         if isinstance(config, Posture):
             task = builder.AddSystem(PostureTask(
                 nominal=np.deg2rad(config.nominal_deg), gain=config.gain))

@@ -10,11 +10,18 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import EventStatus
 
+from test_display import click, wait_for_clicks
+
 from pa10drake.cli import _run
 from pa10drake.scenario import LoadScenario
 from pa10drake.station import MakeRmrcDiagram
 
 S1 = "S1 (rad/s)"
+
+
+@pytest.fixture
+def meshcat():
+    return Meshcat()
 
 
 def held_input_travel(drop_lag, stall_s=0.5, hold_s=1.0):
@@ -62,3 +69,137 @@ def test_a_held_input_moves_the_arm_no_longer_than_it_was_held():
     # do) would run 1.5 s of simulated time in that second.
     assert held_input_travel(drop_lag=True) <= 0.5 * 1.0 + 0.01
     assert held_input_travel(drop_lag=False) > 0.5 * 1.3
+
+
+def test_home_in_joint_mode_drives_the_joints_back_to_the_start(meshcat):
+    scenario = LoadScenario("diagrams/joint_teleop.yaml")
+    diagram = MakeRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(diagram)
+    arm = diagram.GetSubsystemByName("vel_7dof")
+    context = arm.GetMyContextFromRoot(simulator.get_context())
+    meshcat.SetSliderValue("E1 (rad/s)", 0.5)
+    meshcat.SetSliderValue("W2 (rad/s)", -1.0)
+    simulator.AdvanceTo(1.0)
+    moved = arm.GetOutputPort("th").Eval(context) - \
+        scenario.initial_positions()
+    assert moved[3] == pytest.approx(0.5, abs=0.01)
+    click(meshcat, "home (start posture)")
+    wait_for_clicks(meshcat, "home (start posture)", 1)
+    simulator.AdvanceTo(12.0)
+    np.testing.assert_allclose(arm.GetOutputPort("th").Eval(context),
+                               scenario.initial_positions(),
+                               atol=np.deg2rad(0.1))
+    assert meshcat.GetSliderValue("E1 (rad/s)") == 0.0
+
+
+def test_stop_in_pose_mode_holds_the_hand_where_it_is(meshcat):
+    scenario = LoadScenario("diagrams/pose_teleop.yaml")
+    diagram = MakeRmrcDiagram(scenario, meshcat, log=True)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.5)
+    x = meshcat.GetSliderValue("x (mm)")
+    meshcat.SetSliderValue("x (mm)", x + 300.0)
+    simulator.AdvanceTo(1.5)
+    click(meshcat, "stop (hold here)")
+    wait_for_clicks(meshcat, "stop (hold here)", 1)
+    stopped = simulator.get_context().get_time()
+    simulator.AdvanceTo(3.0)
+    log = diagram.GetSubsystemByName("log_frame").FindLog(
+        simulator.get_context())
+    t, hand = log.sample_times(), log.data()[9:].T
+    at_stop = hand[np.searchsorted(t, stopped)]
+    assert at_stop[0] - hand[0, 0] > 100.0  # it was moving
+    # From the click on, the hand stays within the sliders' rounding.
+    assert np.abs(hand[t > stopped + 0.01] - at_stop).max() < 0.5
+    assert abs(meshcat.GetSliderValue("x (mm)") - hand[-1, 0]) <= 0.125
+
+
+def page_stop_latencies(scenario_file, button, start_moving, trials=3):
+    """The scenario at real time with its page in Chromium: ``trials``
+    times the arm is set moving (``start_moving(meshcat)``) and the page's
+    ``button`` clicked; returns the seconds from each click's input event
+    (the browser's own time stamp) to the first step at which the arm was
+    still: with the Cartesian task on (pose teleop) the hand speed frm_ctrl
+    commands below 1 mm/s (the posture task may go on in the null space),
+    else every joint command below 0.001 rad/s."""
+    import threading
+    from browser import chromium
+    sync_playwright = pytest.importorskip(
+        "playwright.sync_api", reason="needs playwright (the test extra)"
+    ).sync_playwright
+    if chromium() is None:
+        pytest.skip("no Chromium here (apt-get install chromium)")
+    meshcat = Meshcat()
+    diagram = MakeRmrcDiagram(LoadScenario(scenario_file), meshcat)
+    simulator = Simulator(diagram)
+    simulator.set_target_realtime_rate(1.0)
+    frm_ctrl = diagram.GetSubsystemByName("frm_ctrl")
+    cartesian = any(LoadScenario(scenario_file).mixer.cartesian)
+    arm = diagram.GetSubsystemByName("vel_7dof")
+    steps = []
+
+    def monitor(context):
+        hand = frm_ctrl.GetOutputPort("vel").Eval(
+            frm_ctrl.GetMyContextFromRoot(context))
+        joints = arm.GetInputPort("vel").Eval(arm.GetMyContextFromRoot(
+            context))
+        steps.append((time.time(), np.linalg.norm(hand[:3]) < 1.0
+                      if cartesian else np.abs(joints).max() < 1e-3))
+        return EventStatus.DidNothing()
+
+    simulator.set_monitor(monitor)
+    simulator.Initialize()
+    url = meshcat.web_url()
+    requests, clicks = [], []
+
+    def browse():  # Meshcat is the main thread's; the page is this one's
+        with sync_playwright() as playwright:
+            browser = playwright.chromium.launch(
+                executable_path=chromium(),
+                args=["--no-sandbox", "--disable-gpu"])
+            # Small: software WebGL on two loaded cores renders a frame in
+            # 30 ms or more, and a click waits for the frame being drawn.
+            page = browser.new_page(viewport={"width": 480, "height": 360})
+            page.goto(url)
+            time.sleep(3.0)
+            page.get_by_text("Open Controls").click()
+            page.evaluate("window.clicks = []; document.addEventListener("
+                          "'mousedown', e => window.clicks.push("
+                          "performance.timeOrigin + e.timeStamp), true)")
+            for _ in range(trials):
+                requests.append(True)
+                time.sleep(1.5)
+                page.get_by_text(button, exact=True).click()
+                time.sleep(1.0)
+            clicks.extend(t / 1000 for t in page.evaluate("window.clicks"))
+            browser.close()
+
+    thread = threading.Thread(target=browse)
+    thread.start()
+    while thread.is_alive():
+        simulator.AdvanceTo(simulator.get_context().get_time() + 0.05)
+        if requests:
+            requests.pop()
+            start_moving(meshcat)
+    assert len(clicks) == trials
+    latencies = []
+    for clicked in clicks:
+        latencies.append(min(t for t, still in steps
+                             if t >= clicked and still) - clicked)
+    return latencies
+
+
+def test_the_pages_stop_buttons_stop_the_arm_within_100_ms():
+    def turn_e1(meshcat):
+        meshcat.SetSliderValue("E1 (rad/s)", 0.5)
+
+    def move_x(meshcat):
+        meshcat.SetSliderValue("x (mm)", meshcat.GetSliderValue("x (mm)")
+                               + 150.0)
+
+    joint = page_stop_latencies("diagrams/joint_teleop.yaml", "stop", turn_e1)
+    pose = page_stop_latencies("diagrams/pose_teleop.yaml",
+                               "stop (hold here)", move_x)
+    print(f"stop latencies (s): joint {np.round(joint, 3)}, "
+          f"pose {np.round(pose, 3)}")
+    assert max(joint + pose) < 0.1

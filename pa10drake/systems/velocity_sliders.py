@@ -12,6 +12,12 @@ from pa10drake.systems.reset_sliders import ResetSliders
 SPEC_DEFAULT_CHANNEL = ("data", -10.0, 10.0, 0.1, 100)
 STOP_BUTTON = "stop"
 SCALE_BUTTON = "fine / coarse"
+HOME_BUTTON = "home (start posture)"
+# Homing: joint error (rad) decays at this rate (1/s), each joint capped at
+# a quarter of its speed limit, done within HOME_TOLERANCE (rad).
+HOME_GAIN = 1.0
+HOME_SPEED_FRACTION = 0.25
+HOME_TOLERANCE = np.deg2rad(0.05)
 # Steps that are binary fractions: the browser and Drake round a value to
 # k · step, exact for these, so a box never shows 0.30000000000000004.
 COARSE_STEP = 1 / 64  # rad/s
@@ -46,7 +52,7 @@ def _checked_channels(channels):
                 and 0 < step <= high - low):
             raise ValueError(f"slider: channel {label!r} needs min < max and "
                              f"0 < step <= max - min, got {channel!r}")
-        if label in (STOP_BUTTON, SCALE_BUTTON):
+        if label in (STOP_BUTTON, SCALE_BUTTON, HOME_BUTTON):
             raise ValueError(f"slider: {label!r} names a button")
         labels.add(label)
         checked.append((label, low, high, step))
@@ -65,6 +71,8 @@ class VelocitySliders(ResetSliders):
     .. pydrake_system::
 
         name: slider
+        input_ports:
+        - th (optional)
         output_ports:
         - out
 
@@ -77,10 +85,14 @@ class VelocitySliders(ResetSliders):
     on S1..S3, where the full range gives 0.02), and back; each swap starts
     the new sliders at zero. The "stop" button sets every slider to zero
     (clamped into its range); from a click on either button, ``out`` reads
-    zero until the sliders have been reset.
+    zero until the sliders have been reset. With ``home`` (7 joint angles,
+    rad; the default channels only) and the arm's angles on ``th``, a
+    "home (start posture)" button drives the joints back there at up to a
+    quarter of their speed limits; "stop" or a slider moved ends it.
     """
 
-    def __init__(self, meshcat, channels=None, *, poll_period=0.05):
+    def __init__(self, meshcat, channels=None, *, home=None,
+                 poll_period=0.05):
         self._scales = None
         if channels is None:
             self._scales = [DefaultChannels(), DefaultChannels(fine=True)]
@@ -98,6 +110,19 @@ class VelocitySliders(ResetSliders):
                 BasicVector([0.0, 0.0]))
             self.DeclarePeriodicDiscreteUpdateEvent(poll_period, 0.0,
                                                     self._poll_scale)
+        self._home = None
+        if home is not None:
+            if self._scales is None:
+                raise ValueError("slider: home needs the default channels")
+            self._home = np.asarray(home, dtype=float)
+            meshcat.AddButton(HOME_BUTTON)
+            # [homing (0/1), the button's clicks seen].
+            self._home_index = self.DeclareDiscreteState(
+                BasicVector([0.0, 0.0]))
+            self.DeclarePeriodicDiscreteUpdateEvent(poll_period, 0.0,
+                                                    self._poll_home)
+        self._th = self.DeclareVectorInputPort("th", len(channels))
+        prerequisites.add(self._th.ticket())
         self._out = self.DeclareVectorOutputPort(
             "out", len(channels), self._calc_out,
             prerequisites_of_calc=prerequisites)
@@ -123,9 +148,41 @@ class VelocitySliders(ResetSliders):
             [float(fine), self._meshcat.GetButtonClicks(SCALE_BUTTON)])
         return EventStatus.Succeeded()
 
+    def homing(self, context) -> bool:
+        """Whether the joints are being driven home in ``context``."""
+        if self._home is None:
+            return False
+        homing, seen = context.get_discrete_state(
+            self._home_index).get_value()
+        return bool(homing) or self._meshcat.GetButtonClicks(
+            HOME_BUTTON) > seen
+
+    def _poll_home(self, context, discrete_state):
+        homing, seen = context.get_discrete_state(
+            self._home_index).get_value()
+        clicks = self._meshcat.GetButtonClicks(HOME_BUTTON)
+        if clicks > seen:
+            homing = 1.0
+            for label in self.labels():
+                self._meshcat.SetSliderValue(label, 0.0)
+        elif homing and (self.reset_pending(context)
+                         or np.any(self.slider_values())
+                         or not self._th.HasValue(context)
+                         or np.abs(self._home - self._th.Eval(
+                             context)).max() < HOME_TOLERANCE):
+            homing = 0.0
+        discrete_state.get_mutable_vector(self._home_index).SetFromVector(
+            [homing, clicks])
+        return EventStatus.Succeeded()
+
     def _calc_out(self, context, output):
         if self.reset_pending(context) or self._scale_pending(context):
             output.SetFromVector(self._zeros)
+            return
+        if self.homing(context) and self._th.HasValue(context):
+            cap = HOME_SPEED_FRACTION * VELOCITY_LIMITS
+            output.SetFromVector(np.clip(HOME_GAIN * (
+                self._home - self._th.Eval(context)), -cap, cap))
             return
         labels = ([label for label, *_ in self._scales[int(
             self.is_fine(context))]] if self._scales is not None else None)
