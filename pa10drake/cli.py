@@ -129,7 +129,7 @@ def _waypoint_text(scenario, move, move_context):
     the force task."""
     from pa10drake.scenario import PressAndSlide, Waypoints
     if not isinstance(scenario.target, Waypoints) or isinstance(
-            scenario.force_task, PressAndSlide):
+            scenario.force_task, PressAndSlide) or not scenario.target.poses:
         return ""
     return (f"waypoint {move.waypoint_index(move_context) + 1}/"
             f"{len(scenario.target.poses)}")
@@ -178,11 +178,12 @@ class _ForceEvents:
 LAG_DROPPED_AFTER = 0.02
 
 
-def _run(simulator, scenario, move, move_context, events=None, *,
+def _run(simulator, scenario, move, move_context, events=(), *,
          drop_lag=False):
     """Advances to the scenario's duration, with a progress line when the
     run is slower than real time and the force events as they happen;
-    returns the wall time. With ``drop_lag`` (a person at the controls) a
+    returns the wall time. ``events`` are checked every 10 ms (their
+    ``check(t)`` prints what changed). With ``drop_lag`` (a person at the controls) a
     run that falls behind real time restarts the simulator's pacing from
     where it is, so an input held for T s of wall time moves the arm for at
     most T s of simulated time."""
@@ -191,12 +192,12 @@ def _run(simulator, scenario, move, move_context, events=None, *,
     paced_from = (start, 0.0)  # wall and simulated time the pacing counts from
     t = 0.0
     interactive = sys.stderr.isatty()
-    step = 0.1 if events is None and not drop_lag else 0.01
+    step = 0.1 if not events and not drop_lag else 0.01
     while t < scenario.duration - 1e-9:
         t = min(t + step, scenario.duration)
         simulator.AdvanceTo(t)
-        if events is not None:
-            events.check(t)
+        for checker in events:
+            checker.check(t)
         now = time.monotonic()
         if drop_lag and (now - paced_from[0]) - (t - paced_from[1]) > \
                 LAG_DROPPED_AFTER:
@@ -220,7 +221,8 @@ def _execute(args, scenario, *, command) -> int:
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
     from pa10drake.plotting import PlotLog
     from pa10drake.scenario import HardwareArm
-    from pa10drake.station import MakeRmrcDiagram
+    from pa10drake.station import MakeRmrcDiagram, ReachableWorkspace
+    from pa10drake.status import ArmStatus
 
     hardware = isinstance(scenario.arm, HardwareArm)
     meshcat = _start_meshcat(scenario, args)
@@ -255,7 +257,10 @@ def _execute(args, scenario, *, command) -> int:
     late = _count_late_steps(simulator, scenario) if hardware else None
     sensing = scenario.force_sensor is not None or \
         scenario.force_task is not None
-    events = _ForceEvents(diagram, context) if sensing else None
+    events = [ArmStatus(diagram, context, scenario,
+                        ReachableWorkspace(scenario), meshcat)]
+    if sensing:
+        events.append(_ForceEvents(diagram, context))
 
     wall = _run(simulator, scenario, move, move_context, events,
                 drop_lag=_teleoperated(scenario) and not hardware)
