@@ -74,15 +74,18 @@ class ArmStatus:
             active = self._port("guard", "active")[0]
             if active != 0:
                 guard = self._systems["guard"]
-                pair = guard.nearest_bodies(guard.GetMyContextFromRoot(
+                pairs = guard.holding_pairs(guard.GetMyContextFromRoot(
                     self._context))
-                distance = self._port("guard", "min_distance")[0]
-                which = " and ".join(pair) if pair else "a pair"
                 verb = ("stopped the arm" if active < 0
                         else "holds the arm back")
+                which = ", ".join(f"{a} and {b}" for a, b, _ in pairs) or \
+                    "angles not finite"
+                apart = "; ".join(f"{a} and {b} {d:.1f} mm apart"
+                                  for a, b, d in pairs) or \
+                    "the angles are not finite"
                 reasons[f"guard {verb} {which}"] = (
-                    f"the collision guard {verb}: {which} {distance:.1f} mm "
-                    f"apart (safety {self._safety:g} mm)")
+                    f"the collision guard {verb}: {apart} (safety "
+                    f"{self._safety:g} mm)")
         if self._target_name is not None:
             target = self._port(self._target_name, "frame")
             short = self._workspace.shortfall(target[9:])

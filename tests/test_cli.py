@@ -144,3 +144,30 @@ def test_the_real_arm_with_teleop_needs_a_second_yes_for_a_remote_page():
         capture_output=True, text=True, timeout=120, cwd=REPO)
     assert result.returncode == 2
     assert "--allow-remote-teleop" in result.stderr
+
+
+def test_sim_says_what_holds_the_arm_once_per_change():
+    # A target under the table: out of reach (below the table top plus the
+    # safety distance, 120 mm), then the guard holds the tool above it.
+    result = run("sim", "--no-meshcat", "--duration", "6", "--scenario-text",
+                 "{target: {poses: [{xyz_mm: [950, 520, 50], "
+                 "rpy_deg: [0, 0, 75]}]}}")
+    assert result.returncode == 0, result.stderr
+    lines = [line for line in result.stdout.splitlines()
+             if line.startswith("t = ")]
+    assert "target out of reach by 70 mm" in lines[0]
+    held = [line for line in lines if "the collision guard holds the arm "
+            "back: tool and obstacle/table" in line]
+    assert len(held) == 1 and "(safety 20 mm)" in held[0]
+    assert len(lines) <= 4  # one line per change, not per step
+    # A joint driven into its limit: said when it gets there.
+    result = run("sim", "--no-meshcat", "--duration", "4", "--scenario-text",
+                 "{target: {poses: []}, mixer: {cartesian: [0, 0, 0, 0, 0, "
+                 "0], joint: [1, 1, 1, 1, 1, 1, 1]}, joint_task: {velocity: "
+                 "[1.0, 0, 0, 0, 0, 0, 0]}, obstacles: []}")
+    assert result.returncode == 0, result.stderr
+    limit = [line for line in result.stdout.splitlines()
+             if "S1 held at its limit (+177.0°, limit ±177°)" in line]
+    assert len(limit) == 1
+    t = float(limit[0].split()[2])
+    assert t == pytest.approx(np.deg2rad(177.0), abs=0.02)

@@ -204,6 +204,12 @@ def test_meshcat_draws_the_obstacles_and_the_closest_pair():
         "pa10disp/closest_pair/rod/bar"))
     colour = rod["object"]["materials"][0]["color"]
     assert colour == 0xE50000  # red: held at the safety distance
+    # A ball at each witness point, redrawn when an end moves by more than
+    # 0.5 mm.
+    ends = [msgpack.unpackb(meshcat._GetPackedTransform(
+        f"pa10disp/closest_pair/{end}"))["matrix"][12:15] for end in "ab"]
+    np.testing.assert_allclose(np.ravel(ends) * 1000.0, closest[1:],
+                               atol=0.5)
     # Lifted off the table the red clears: the nearest pair is then the
     # tool beside the W1 housing, 25 mm apart, drawn orange.
     move = diagram.GetSubsystemByName("move")

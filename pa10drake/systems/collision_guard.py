@@ -33,16 +33,20 @@ _SPHERE, _CAPSULE, _BOX, _CYLINDER = range(4)
 class _Guarded:
     """One evaluation: the guarded velocities, the least distance (mm), the
     re-solve's row count (see ``active``), and clearance_rows' witness rows
-    with the row of the least distance (-1: none)."""
+    with the row of the least distance (-1: none), and the witness rows of
+    the dampers the re-solve kept (empty when ``vel`` passed)."""
 
-    __slots__ = ("vel", "min_distance", "active", "witness", "nearest")
+    __slots__ = ("vel", "min_distance", "active", "witness", "nearest",
+                 "holding")
 
-    def __init__(self, vel, min_distance, active, witness, nearest):
+    def __init__(self, vel, min_distance, active, witness, nearest,
+                 holding=()):
         self.vel = vel
         self.min_distance = min_distance
         self.active = active
         self.witness = witness
         self.nearest = nearest
+        self.holding = holding
 
 
 class _GuardValue:
@@ -124,7 +128,7 @@ class CollisionGuard(LeafSystem):
         self._rate = 1.0 / float(time_constant)
         self._chain, carriers = _serial_chain(plant)
         (self._shapes, self._pairs, self._pair_geometries,
-         self._pair_bodies) = _checked_pairs(
+         self._pair_bodies, self._pair_labels) = _checked_pairs(
             plant, scene_graph.model_inspector(), carriers,
             frozenset(touchable))
         self._rows_shape = (len(self._pairs), NUM_JOINTS + 1)
@@ -172,6 +176,16 @@ class CollisionGuard(LeafSystem):
             return None
         return self._pair_bodies[int(guarded.witness[guarded.nearest, 0])]
 
+    def holding_pairs(self, context) -> list[tuple[str, str, float]]:
+        """The pairs whose dampers hold the arm back (or stopped it) in
+        ``context``, as (name, name, distance in mm), nearest first; a
+        body's name, an obstacle's geometry name ("obstacle/table")."""
+        guarded = self._eval(context)
+        rows = guarded.witness[list(guarded.holding)]
+        return [(*self._pair_labels[int(pair)], float(d))
+                for pair, d in sorted(rows[:, :2].tolist(),
+                                      key=lambda row: row[1])]
+
     def _eval(self, context) -> _Guarded:
         return self.get_cache_entry(self._guard_index).Eval(context).guarded
 
@@ -216,7 +230,8 @@ class CollisionGuard(LeafSystem):
         rows = rows[:count]
         # A pair no joint can move (a link that only turns about a vertical
         # axis above a table) constrains nothing.
-        rows = rows[np.abs(rows[:, 1:]).max(axis=1) > _IMMOVABLE]
+        movable = np.flatnonzero(np.abs(rows[:, 1:]).max(axis=1) > _IMMOVABLE)
+        rows = rows[movable]
         active = rows[:, 1:] @ vel < rows[:, 0] - _TOLERANCE
         sequence = self._y_jacob.Eval(context)
         while active.sum() <= MAX_ACTIVE_CONSTRAINTS:
@@ -230,10 +245,10 @@ class CollisionGuard(LeafSystem):
                 scale = _within_dampers(rows, qdot)
                 return _Guarded(scale * qdot, min_distance,
                                 int(active.sum()) if scale > 0 else -1,
-                                witness, nearest)
+                                witness, nearest, movable[active])
             active |= violated
         return _Guarded(np.zeros(NUM_JOINTS), min_distance, -1, witness,
-                        nearest)
+                        nearest, movable[active])
 
 
 def _within_dampers(rows, qdot) -> float:
@@ -308,8 +323,9 @@ def _checked_pairs(plant, inspector, carriers, touchable):
     carrier joint (-1: none moves it), its pose (in that joint's child body,
     else in the world), kind and sizes; per collision candidate the two
     geometries' rows, a sphere or capsule first; and the candidates'
-    GeometryIds and body names in that order; the tool's pairs with a
-    ``touchable`` geometry left out."""
+    GeometryIds, body names and labels (the body's name, or for a shape
+    fixed in the world its geometry's, "obstacle/table") in that order; the
+    tool's pairs with a ``touchable`` geometry left out."""
     context = plant.CreateDefaultContext()
     index = {}
     shapes = []
@@ -324,14 +340,17 @@ def _checked_pairs(plant, inspector, carriers, touchable):
             joint, X_CB = carrier
             X = X_CB @ X_BG
         kind, sizes = _shape_values(inspector.GetShape(geometry), name)
-        index[geometry] = (len(shapes), kind, body.name())
+        label = name if body.index() == plant.world_body().index() \
+            else body.name()
+        index[geometry] = (len(shapes), kind, body.name(), label)
         shapes.append(np.r_[joint, _frame(X), kind, sizes])
-    pairs, geometries, bodies = [], [], []
+    pairs, geometries, bodies, labels = [], [], [], []
     for a, b in sorted(inspector.GetCollisionCandidates(),
                        key=lambda pair: (index[pair[0]][0], index[pair[1]][0])):
         if index[a][1] not in (_SPHERE, _CAPSULE):
             a, b = b, a
-        (row_a, kind_a, body_a), (row_b, _, body_b) = index[a], index[b]
+        (row_a, kind_a, body_a, label_a), (row_b, _, body_b, label_b) = \
+            index[a], index[b]
         if TOOL_BODY_NAME in (body_a, body_b) and touchable & {
                 inspector.GetName(a), inspector.GetName(b)}:
             continue
@@ -343,5 +362,7 @@ def _checked_pairs(plant, inspector, carriers, touchable):
         pairs.append((row_a, row_b))
         geometries.append((a, b))
         bodies.append((body_a, body_b))
+        labels.append((label_a, label_b))
     return (np.array(shapes, dtype=float).reshape(-1, 17),
-            np.array(pairs, dtype=float).reshape(-1, 2), geometries, bodies)
+            np.array(pairs, dtype=float).reshape(-1, 2), geometries, bodies,
+            labels)
