@@ -386,9 +386,11 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
             limits = scenario.frm_ctrl
             pad = builder.AddSystem(GamepadTarget(
                 meshcat, StartHandFrame(scenario, model),
-                max_speed_mm_s=config.max_speed_mm_s or limits.v_m,
-                max_angular_speed=(config.max_angular_speed
-                                   or limits.v_m / limits.k_pr),
+                max_speed_mm_s=(limits.v_m if config.max_speed_mm_s is None
+                                else config.max_speed_mm_s),
+                max_angular_speed=(limits.v_m / limits.k_pr
+                                   if config.max_angular_speed is None
+                                   else config.max_angular_speed),
                 lookahead=limits.k_pv, deadzone=config.deadzone,
                 deadman=config.deadman, control_frame=config.frame,
                 max_unchanged_s=config.max_unchanged_s))

@@ -7,6 +7,7 @@ import numpy as np
 
 from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import JOINT_NAMES, POSITION_LIMITS
+from pa10drake.systems.gamepad_target import MOVING
 from pa10drake.systems.limit_markers import (
     AT_LIMIT, DRIVER_OFF, DRIVER_REFUSING, DRIVER_STOPPING, DriverState,
     JointStates)
@@ -29,9 +30,9 @@ class ArmStatus:
     labels a button in the page with the current reasons."""
 
     def __init__(self, diagram, context, scenario, workspace, meshcat=None,
-                 out=sys.stdout):
+                 out=None):
         self._context = context
-        self._out = out
+        self._out = out if out is not None else sys.stdout
         self._meshcat = meshcat
         self._workspace = workspace
         self._systems = {system.get_name(): system
@@ -97,7 +98,6 @@ class ArmStatus:
         if "gamepad" in self._systems:
             pad = self._systems["gamepad"]
             pad_context = pad.GetMyContextFromRoot(self._context)
-            from pa10drake.systems.gamepad_target import MOVING
             status = pad.status(pad_context)
             if status != MOVING:
                 reasons[f"gamepad {status}"] = pad.StatusText(pad_context)

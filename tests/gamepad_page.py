@@ -54,3 +54,12 @@ def schedule_pad(page, delay_s, *, axes=None, buttons=None):
 def pad_event_times(page):
     """The page's clock (s since the epoch) at each scheduled change."""
     return page.evaluate("window.padEvents")
+
+
+def unplug_pad_later(page, delay_s):
+    """Unplugs the pad ``delay_s`` from now (the page then reports none),
+    its clock at the change appended to ``window.padEvents``."""
+    page.evaluate(
+        """delay => setTimeout(() => { window.pad = null;
+             window.padEvents.push(Date.now() / 1000); }, delay * 1000)""",
+        delay_s)

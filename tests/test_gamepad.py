@@ -13,7 +13,8 @@ from pydrake.systems.framework import EventStatus
 
 from browser import chromium
 from gamepad_page import (
-    INIT_SCRIPT, connect_pad, pad_event_times, schedule_pad, set_pad)
+    INIT_SCRIPT, connect_pad, pad_event_times, schedule_pad, set_pad,
+    unplug_pad_later)
 
 from pa10drake.cli import _collect_log
 from pa10drake.scenario import LoadScenario
@@ -140,6 +141,18 @@ def browser_page():
         browser.close()
 
 
+def driving(page, axes):
+    """A PadSession whose pad, plugged in, holds ``axes`` and the dead-man
+    button: the hand moving."""
+    session = PadSession(page)
+    session.run_for(1.0)
+    connect_pad(session.page)
+    set_pad(session.page, axes=axes, buttons={LEFT_BUMPER: 1.0})
+    session.run_for(0.4)
+    assert session.status() == MOVING
+    return session
+
+
 def test_the_pad_drives_the_hand_only_while_the_deadman_button_is_held(
         browser_page):
     session = PadSession(browser_page)
@@ -169,15 +182,13 @@ def test_the_pad_drives_the_hand_only_while_the_deadman_button_is_held(
     tool_to = session.time()
     schedule_pad(session.page, 0.2, buttons={LEFT_BUMPER: 0.0})
     session.run_for(0.7)
-    latencies = [session.stopped_after(t) for t in pad_event_times(
-        session.page)]
     log = session.log()
     # Held still before the dead-man button, then +x at v_m (200 mm/s).
     still, _ = hand_motion(log, 0.0, moving_from - 0.3)
     assert np.abs(still).max() < 0.05
     _, velocity = hand_motion(log, moving_from, moving_to)
     np.testing.assert_allclose(velocity, [200.0, 0.0, 0.0], atol=2.0)
-    # Released: stopped, within 100 ms of the page's change.
+    # Released: stopped (how soon: the latency test below).
     after, _ = hand_motion(log, moving_to + 0.45, tool_from - 0.5)
     assert np.abs(after).max() < 0.05
     # Half the right trigger in the tool frame: 100 mm/s along the tool's z.
@@ -185,17 +196,13 @@ def test_the_pad_drives_the_hand_only_while_the_deadman_button_is_held(
     z_tool = log["frame"][i, :9].reshape(3, 3)[:, 2]
     _, velocity = hand_motion(log, tool_from, tool_to)
     np.testing.assert_allclose(velocity, 100.0 * z_tool, atol=2.0)
-    assert max(latencies) < 0.1, latencies
+    after, _ = hand_motion(log, tool_to + 0.45, session.time())
+    assert np.abs(after).max() < 0.05
 
 
 def test_stop_button_an_unchanging_page_and_a_closed_page_hold_the_hand(
         browser_page):
-    session = PadSession(browser_page)
-    session.run_for(1.0)
-    connect_pad(session.page)
-    set_pad(session.page, axes={LEFT_X: -0.6}, buttons={LEFT_BUMPER: 1.0})
-    session.run_for(0.5)
-    assert session.status() == MOVING
+    session = driving(browser_page, {LEFT_X: -0.6})
     set_pad(session.page, buttons={BUTTON_B: 1.0})
     session.run_for(0.2)
     set_pad(session.page, buttons={BUTTON_B: 0.0})
@@ -228,19 +235,39 @@ def test_stop_button_an_unchanging_page_and_a_closed_page_hold_the_hand(
     session.run_for(0.2)
     assert session.status() == MOVING
     session.page.close()
-    session.run_for(0.5)
+    session.run_for(0.3)
     assert session.status() == NO_PAGE
+    closed_at = session.time()
+    session.run_for(0.5)
+    held, _ = hand_motion(session.log(), closed_at, session.time())
+    assert np.abs(held).max() < 0.05
 
 
 def test_an_unplugged_pad_holds_the_hand(browser_page):
-    session = PadSession(browser_page)
-    session.run_for(1.0)
-    connect_pad(session.page)
-    set_pad(session.page, axes={LEFT_Y: -1.0}, buttons={LEFT_BUMPER: 1.0})
-    session.run_for(0.4)
-    assert session.status() == MOVING
-    session.page.evaluate("setTimeout(() => { window.pad = null; "
-                          "window.padEvents.push(Date.now() / 1000); }, 200)")
+    session = driving(browser_page, {LEFT_Y: -1.0})
+    unplug_pad_later(session.page, 0.2)
     session.run_for(0.6)
     assert session.status() == NO_PAD
-    assert session.stopped_after(pad_event_times(session.page)[0]) < 0.1
+    unplugged_at = session.time()
+    session.run_for(0.5)
+    held, _ = hand_motion(session.log(), unplugged_at, session.time())
+    assert np.abs(held).max() < 0.05
+
+
+@pytest.mark.latency
+def test_releasing_or_unplugging_the_pad_stops_the_hand_within_100_ms(
+        browser_page):
+    # Wall-clock: run on a quiet machine (CI runs the latency tests alone).
+    session = driving(browser_page, {LEFT_Y: -1.0})
+    for _ in range(3):
+        schedule_pad(session.page, 0.2, buttons={LEFT_BUMPER: 0.0})
+        session.run_for(0.6)
+        set_pad(session.page, buttons={LEFT_BUMPER: 1.0})
+        session.run_for(0.4)
+    unplug_pad_later(session.page, 0.2)
+    session.run_for(0.6)
+    latencies = [session.stopped_after(t)
+                 for t in pad_event_times(session.page)]
+    print(f"from the page's change to a still hand (s): "
+          f"{np.round(latencies, 3)}")
+    assert len(latencies) == 4 and max(latencies) < 0.1, latencies

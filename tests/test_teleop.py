@@ -117,8 +117,9 @@ def test_stop_in_pose_mode_holds_the_hand_where_it_is(meshcat):
 def page_stop_latencies(scenario_file, button, start_moving, trials=3):
     """The scenario at real time with its page in Chromium: ``trials``
     times the arm is set moving (``start_moving(meshcat)``) and the page's
-    ``button`` clicked; returns the seconds from each click's input event
-    (the browser's own time stamp) to the first step at which the arm was
+    ``button`` clicked; returns the seconds from each click (the input event
+    that completes it, the mouse button's release, by the browser's own
+    time stamp; the page's button acts on it) to the first step the arm was
     still: with the Cartesian task on (pose teleop) the hand speed frm_ctrl
     commands below 1 mm/s (the posture task may go on in the null space),
     else every joint command below 0.001 rad/s."""
@@ -164,7 +165,7 @@ def page_stop_latencies(scenario_file, button, start_moving, trials=3):
             time.sleep(3.0)
             page.get_by_text("Open Controls").click()
             page.evaluate("window.clicks = []; document.addEventListener("
-                          "'mousedown', e => window.clicks.push("
+                          "'mouseup', e => window.clicks.push("
                           "performance.timeOrigin + e.timeStamp), true)")
             for _ in range(trials):
                 requests.append(True)
@@ -189,7 +190,9 @@ def page_stop_latencies(scenario_file, button, start_moving, trials=3):
     return latencies
 
 
+@pytest.mark.latency
 def test_the_pages_stop_buttons_stop_the_arm_within_100_ms():
+    # Wall-clock: run on a quiet machine (CI runs the latency tests alone).
     def turn_e1(meshcat):
         meshcat.SetSliderValue("E1 (rad/s)", 0.5)
 

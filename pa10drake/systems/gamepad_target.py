@@ -15,6 +15,9 @@ BACK, START = 8, 9
 DPAD_UP, DPAD_DOWN, DPAD_LEFT, DPAD_RIGHT = range(12, 16)
 NUM_AXES, NUM_BUTTONS = 4, 17
 PRESSED = 0.5  # a button's value from which it counts as held
+# A hand whose frame changed by less than this between polls (mm, and
+# rotation entries) has come to rest.
+AT_REST = 0.01
 
 # What the pad is doing (the ``status`` output), in words for the page and
 # the terminal.
@@ -32,13 +35,14 @@ STATUS_WORDS = {
 FRAMES = ("world", "tool")
 
 # The discrete state: [status, tool frame (0/1), frame button held (0/1),
-# latched (0/1), time of the last change, the twist (6: mm/s, rad/s, in the
-# control frame), the hold frame (12), the last reading (NUM_AXES +
-# NUM_BUTTONS)].
-_STATUS, _TOOL, _FRAME_HELD, _LATCHED, _CHANGED = range(5)
-_TWIST = slice(5, 11)
-_HOLD = slice(11, 23)
-_READING = slice(23, 23 + NUM_AXES + NUM_BUTTONS)
+# the latched status (STOPPED, UNCHANGED or 0), time of the last change,
+# capturing (0/1: stopped, the target is the hand itself until it comes to
+# rest), the twist (6: mm/s, rad/s, in the control
+# frame), the hold frame (12), the last reading (NUM_AXES + NUM_BUTTONS)].
+_STATUS, _TOOL, _FRAME_HELD, _LATCHED, _CHANGED, _CAPTURING = range(6)
+_TWIST = slice(6, 12)
+_HOLD = slice(12, 24)
+_READING = slice(24, 24 + NUM_AXES + NUM_BUTTONS)
 
 
 def RadialDeadzone(x, y, deadzone):
@@ -111,8 +115,10 @@ class GamepadTarget(LeafSystem):
     or the tool's (the BACK button switches). ``frame`` (12, world, mm) is
     the hand's current frame ``cur_frm`` moved by that twist times
     ``lookahead`` (s; frm_ctrl's k_pv), so frm_ctrl commands the twist
-    itself; whenever the pad does not drive the hand ``frame`` holds the
-    pose where it stopped (at the start ``frame``).
+    itself. When the pad stops driving, ``frame`` follows the hand until
+    it comes to rest (it moves less than AT_REST between polls), then holds
+    that pose (at first the start ``frame``): nothing pulls a coasting arm
+    back.
 
     The hand moves only while the dead-man button (``deadman_button``, the
     left bumper; ``deadman=False``: no such rule) is held. It holds still
@@ -225,10 +231,17 @@ class GamepadTarget(LeafSystem):
                 status = MOVING
             new[_TWIST] = twist * self._scale
         new[_STATUS] = status
+        new[_CAPTURING] = 0.0
         if status != MOVING:
             new[_TWIST] = 0.0
-            if old[_STATUS] == MOVING:
-                new[_HOLD] = self._cur_frm.Eval(context)
+            # A stopped hand still coasts (the step under way, a real arm's
+            # lag): the target is the hand itself until it comes to rest,
+            # then where it rests.
+            if old[_STATUS] == MOVING or old[_CAPTURING]:
+                cur = self._cur_frm.Eval(context)
+                new[_CAPTURING] = old[_STATUS] == MOVING or np.abs(
+                    cur - old[_HOLD]).max() > AT_REST
+                new[_HOLD] = cur
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(
             new)
         return EventStatus.Succeeded()
@@ -236,7 +249,8 @@ class GamepadTarget(LeafSystem):
     def _calc_frame(self, context, output):
         state = self._state(context)
         if state[_STATUS] != MOVING:
-            output.SetFromVector(state[_HOLD])
+            output.SetFromVector(self._cur_frm.Eval(context)
+                                 if state[_CAPTURING] else state[_HOLD])
             return
         cur = self._cur_frm.Eval(context)
         R = cur[:9].reshape(3, 3)
