@@ -180,15 +180,16 @@ LAG_DROPPED_AFTER = 0.02
 
 def _run(simulator, scenario, move, move_context, events=(), *,
          drop_lag=False):
-    """Advances to the scenario's duration, with a progress line when the
-    run is slower than real time and the force events as they happen;
-    returns the wall time. ``events`` are checked every 10 ms (their
-    ``check(t)`` prints what changed). With ``drop_lag`` (a person at the controls) a
-    run that falls behind real time restarts the simulator's pacing from
-    where it is, so an input held for T s of wall time moves the arm for at
-    most T s of simulated time."""
+    """Advances to the scenario's duration, with a progress line each
+    second the run went slower than real time, and the ``events`` (checked
+    every 10 ms; their ``check(t)`` prints what changed); returns the wall
+    time. With ``drop_lag`` (a person at the controls) a run that falls
+    behind real time restarts the simulator's pacing from where it is, so
+    an input held for T s of wall time moves the arm for at most T s of
+    simulated time."""
     start = time.monotonic()
-    last_report = start
+    last_report = (start, 0.0)  # wall and simulated time of the last look
+    reported = False
     paced_from = (start, 0.0)  # wall and simulated time the pacing counts from
     t = 0.0
     interactive = sys.stderr.isatty()
@@ -203,15 +204,18 @@ def _run(simulator, scenario, move, move_context, events=(), *,
                 LAG_DROPPED_AFTER:
             simulator.ResetStatistics()
             paced_from = (now, t)
-        if now - last_report >= 1.0 and now - start > t * 1.05:
-            last_report = now
-            line = (f"t = {t:6.1f} / {scenario.duration:.1f} s   "
-                    f"{_waypoint_text(scenario, move, move_context)}   "
-                    f"{t / (now - start):.2f}× real time")
-            print(("\r" if interactive else "") + line,
-                  end="" if interactive else "\n", file=sys.stderr,
-                  flush=True)
-    if interactive and last_report > start:
+        if now - last_report[0] >= 1.0:
+            rate = (t - last_report[1]) / (now - last_report[0])
+            last_report = (now, t)
+            if rate < 0.95:
+                reported = True
+                line = (f"t = {t:6.1f} / {scenario.duration:.1f} s   "
+                        f"{_waypoint_text(scenario, move, move_context)}   "
+                        f"{rate:.2f}× real time")
+                print(("\r" if interactive else "") + line,
+                      end="" if interactive else "\n", file=sys.stderr,
+                      flush=True)
+    if interactive and reported:
         print(file=sys.stderr)
     return time.monotonic() - start
 

@@ -743,7 +743,7 @@ def _add_display(builder, systems, scenario, meshcat):
                         display.GetInputPort("driver_state"))
     builder.Connect(systems.query_object, display.GetInputPort("query_object"))
     if systems.guard is not None:
-        builder.Connect(systems.guard.GetOutputPort("closest_pair"),
+        builder.Connect(systems.guard.GetOutputPort("shown_pair"),
                         display.GetInputPort("closest_pair"))
     builder.Connect(arm.display_th, display.GetInputPort("th"))
     if not isinstance(scenario.target, Waypoints) or \

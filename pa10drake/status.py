@@ -7,7 +7,7 @@ import numpy as np
 
 from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import JOINT_NAMES, POSITION_LIMITS
-from pa10drake.systems.gamepad_target import MOVING
+from pa10drake.systems.gamepad_target import MOVING, STATUS_LABELS
 from pa10drake.systems.limit_markers import (
     AT_LIMIT, DRIVER_OFF, DRIVER_REFUSING, DRIVER_STOPPING, DriverState,
     JointStates)
@@ -27,7 +27,7 @@ class ArmStatus:
     target out of reach (by how much), the driver refusing or stopping
     (why), the gamepad holding. ``check(t)`` prints one line per change
     (a reason that starts or ends, not every step) and, with ``meshcat``,
-    labels a button in the page with the current reasons."""
+    shows each current reason as a button in the page, labelled with it."""
 
     def __init__(self, diagram, context, scenario, workspace, meshcat=None,
                  out=None):
@@ -48,7 +48,7 @@ class ArmStatus:
                                "move") if name in self._systems), None) \
             if np.any(scenario.mixer.cartesian) else None
         self._shown = {}
-        self._label = None
+        self._labels = []
 
     def _port(self, system_name, port_name):
         system = self._systems[system_name]
@@ -56,8 +56,11 @@ class ArmStatus:
             system.GetMyContextFromRoot(self._context))
 
     def reasons(self) -> dict:
-        """{key: words} of what holds the arm now; the key changes only
-        when the reason does (not with a distance)."""
+        """{(kind, detail): (words, label)} of what holds the arm now: the
+        words for the terminal, a short label for the page. The key changes
+        only when the reason does (not with a distance); a kind holds one
+        reason at a time (a joint's limit, the guard, the reach, the pad,
+        the driver)."""
         reasons = {}
         arm_name = "vel_7dof" if "vel_7dof" in self._systems else "pa10vel"
         arm = self._systems[arm_name]
@@ -68,9 +71,10 @@ class ArmStatus:
         for name, state, angle, limit in zip(JOINT_NAMES, states, th,
                                              POSITION_LIMITS):
             if state == AT_LIMIT:
-                reasons[f"limit {name}"] = (
+                reasons[(f"limit {name}", "")] = (
                     f"{name} held at its limit ({np.rad2deg(angle):+.1f}°, "
-                    f"limit ±{np.rad2deg(limit):.0f}°)")
+                    f"limit ±{np.rad2deg(limit):.0f}°)",
+                    f"{name} at its limit")
         if "guard" in self._systems:
             active = self._port("guard", "active")[0]
             if active != 0:
@@ -84,60 +88,72 @@ class ArmStatus:
                 apart = "; ".join(f"{a} and {b} {d:.1f} mm apart"
                                   for a, b, d in pairs) or \
                     "the angles are not finite"
-                reasons[f"guard {verb} {which}"] = (
+                first = (f"{pairs[0][0]}–{pairs[0][1].split('/')[-1]}"
+                         if pairs else "angles not finite")
+                reasons[("guard", f"{verb} {which}")] = (
                     f"the collision guard {verb}: {apart} (safety "
-                    f"{self._safety:g} mm)")
+                    f"{self._safety:g} mm)",
+                    f"guard {'stopped' if active < 0 else 'holds'}: {first}")
         if self._target_name is not None:
             target = self._port(self._target_name, "frame")
             short = self._workspace.shortfall(target[9:])
             if short > 0:
-                reasons["reach"] = (
-                    f"target out of reach by {short:.0f} mm (the arm reaches "
+                reasons[("reach", "")] = (
+                    f"target out of reach by {short:.1f} mm (the arm reaches "
                     f"{self._workspace.reach:.0f} mm from the shoulder, above "
-                    f"z = {self._workspace.floor:.0f} mm)")
+                    f"z = {self._workspace.floor:.0f} mm)",
+                    "target out of reach")
         if "gamepad" in self._systems:
             pad = self._systems["gamepad"]
             pad_context = pad.GetMyContextFromRoot(self._context)
             status = pad.status(pad_context)
             if status != MOVING:
-                reasons[f"gamepad {status}"] = pad.StatusText(pad_context)
+                reasons[("gamepad", status)] = (pad.StatusText(pad_context),
+                                                STATUS_LABELS[status])
         if arm_name == "pa10vel":
             fresh, state, fault = self._port("pa10vel", "driver_state")
             driver = DriverState([fresh, state, fault])
             if driver == DRIVER_REFUSING:
-                reasons[f"driver refusing {int(fault)}"] = (
-                    f"the driver refuses commands: "
-                    f"{FAULT_WORDS.get(int(fault), 'fault')}")
+                reason = FAULT_WORDS.get(int(fault), "fault")
+                reasons[("driver", f"refusing {int(fault)}")] = (
+                    f"the driver refuses commands: {reason}",
+                    f"driver: {reason}")
             elif driver == DRIVER_STOPPING:
-                reasons["driver stopping"] = (
+                reasons[("driver", "stopping")] = (
                     "the driver is stopping the arm (commands stale, or "
-                    "it is exiting)")
+                    "it is exiting)", "driver stopping")
             elif driver == DRIVER_OFF:
-                reasons["driver off"] = "no session with the driver: the " \
-                    "arm is stopped"
+                reasons[("driver", "off")] = (
+                    "no session with the driver: the arm is stopped",
+                    "driver: no session")
         return reasons
 
     def check(self, t):
         reasons = self.reasons()
-        for key, words in reasons.items():
+        for key, (words, _) in reasons.items():
             if key not in self._shown:
                 print(f"t = {t:.3f} s: {words}", file=self._out, flush=True)
-        for key, words in self._shown.items():
-            if key not in reasons:
+        kinds = {kind for kind, _ in reasons}
+        for (kind, detail), (words, _) in self._shown.items():
+            # A reason replaced by another of its kind needs no "over".
+            if (kind, detail) not in reasons and kind not in kinds:
                 print(f"t = {t:.3f} s: over: {words}", file=self._out,
                       flush=True)
         # Each reason keeps the words it started with (its distance then).
-        self._shown = {key: self._shown.get(key, words)
-                       for key, words in reasons.items()}
+        self._shown = {key: self._shown.get(key, reason)
+                       for key, reason in reasons.items()}
         if self._meshcat is not None:
-            self._label_page("; ".join(self._shown.values())
-                             or "nothing holds it")
+            self._label_page([label for _, label in self._shown.values()]
+                             or ["nothing holds it"])
 
-    def _label_page(self, words):
-        label = PAGE_PREFIX + words
-        if label == self._label:
+    def _label_page(self, labels):
+        """One button per reason, its label the reason (Meshcat's control
+        panel holds about 40 characters)."""
+        labels = [PAGE_PREFIX + label for label in labels]
+        if labels == self._labels:
             return
-        if self._label is not None:
-            self._meshcat.DeleteButton(self._label, strict=False)
-        self._meshcat.AddButton(label)
-        self._label = label
+        for label in self._labels:
+            self._meshcat.DeleteButton(label, strict=False)
+        for label in labels:
+            self._meshcat.AddButton(label)
+        self._labels = labels

@@ -155,7 +155,7 @@ def test_sim_says_what_holds_the_arm_once_per_change():
     assert result.returncode == 0, result.stderr
     lines = [line for line in result.stdout.splitlines()
              if line.startswith("t = ")]
-    assert "target out of reach by 70 mm" in lines[0]
+    assert "target out of reach by 70.0 mm" in lines[0]
     held = [line for line in lines if "the collision guard holds the arm "
             "back: tool and obstacle/table" in line]
     assert len(held) == 1 and "(safety 20 mm)" in held[0]
@@ -171,3 +171,29 @@ def test_sim_says_what_holds_the_arm_once_per_change():
     assert len(limit) == 1
     t = float(limit[0].split()[2])
     assert t == pytest.approx(np.deg2rad(177.0), abs=0.02)
+
+
+def test_the_page_shows_each_reason_as_a_button():
+    import io
+    from pydrake.geometry import Meshcat
+    from pydrake.systems.analysis import Simulator
+    from pa10drake.scenario import LoadScenario
+    from pa10drake.station import MakeRmrcDiagram, ReachableWorkspace
+    from pa10drake.status import ArmStatus
+    scenario = LoadScenario(text="{target: {poses: [{xyz_mm: [950, 520, 50],"
+                                 " rpy_deg: [0, 0, 75]}]}}")
+    meshcat = Meshcat()
+    diagram = MakeRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(diagram)
+    out = io.StringIO()
+    status = ArmStatus(diagram, simulator.get_context(), scenario,
+                       ReachableWorkspace(scenario), meshcat, out=out)
+    for k in range(1, 301):
+        simulator.AdvanceTo(0.01 * k)
+        status.check(0.01 * k)
+    # Both reasons, each a button of its own; nothing else.
+    for label in ("arm: target out of reach", "arm: guard holds: tool–table"):
+        assert meshcat.GetButtonClicks(label) == 0
+    with pytest.raises(RuntimeError):
+        meshcat.GetButtonClicks("arm: nothing holds it")
+    assert out.getvalue().count("\n") == 2

@@ -294,3 +294,31 @@ def test_random_worlds_counts():
     print(f"\n  collision guard, random worlds: {COUNTS['tried']} tried, "
           f"{COUNTS['violations']} violations")
     assert COUNTS["tried"] >= 1 and COUNTS["violations"] == 0
+
+
+def test_the_display_shows_the_pair_the_guard_holds_not_the_wrist():
+    # On the way down to the table the guard slows the tool while the tool
+    # beside the W1 housing (25 mm, inside the wrist) is still the closest
+    # pair: the page shows the tool and the table, and so do the words.
+    scenario = LoadScenario()
+    scenario.target.poses = [UNDER_THE_TABLE]
+    meshcat = Meshcat()
+    diagram = MakeRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(diagram)
+    guard = diagram.GetSubsystemByName("guard")
+    context = guard.GetMyContextFromRoot(simulator.get_context())
+    seen = 0
+    for k in range(1, 300):
+        simulator.AdvanceTo(0.01 * k)
+        if guard.GetOutputPort("active").Eval(context)[0] <= 0:
+            continue
+        closest = guard.GetOutputPort("closest_pair").Eval(context)
+        shown = guard.GetOutputPort("shown_pair").Eval(context)
+        pairs = guard.holding_pairs(context)
+        assert pairs and pairs[0][:2] == ("tool", "obstacle/table")
+        assert shown[0] == pytest.approx(pairs[0][2])
+        assert min(shown[3], shown[6]) == pytest.approx(TABLE_TOP_MM,
+                                                        abs=1e-6)
+        if shown[0] > closest[0] + 1.0:  # the wrist is nearer
+            seen += 1
+    assert seen > 10

@@ -72,6 +72,7 @@ class CollisionGuard(LeafSystem):
         - min_distance
         - active
         - closest_pair
+        - shown_pair
 
     ``vel`` (7, rad/s) is jinv's solution for the mixer's sequence
     ``y_jacob`` at the arm's angles ``th``. The pairs checked are the
@@ -98,6 +99,10 @@ class CollisionGuard(LeafSystem):
     ``min_distance`` (1, mm) is the smallest d, the influence distance when no pair is
     within it; ``active`` (1) the number of rows of the re-solve (0 when
     ``vel`` passed unchanged; −1 when the arm was stopped);
+    ``shown_pair`` (7, mm) is the same for the nearest pair the re-solve
+    holds when it holds one, else the closest pair: what the display draws
+    (with the spec's tool the closest pair is often the tool beside the
+    W1 housing, inside the wrist, while the table holds the arm).
     ``closest_pair`` (7, mm) [d, witness point on A, witness point on B]
     (world frame) of the pair at ``min_distance``, the points zero when no
     pair is within the influence distance. Angles that are not finite stop
@@ -159,6 +164,9 @@ class CollisionGuard(LeafSystem):
         self.DeclareVectorOutputPort(
             "closest_pair", 7, self._calc_closest_pair,
             prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort(
+            "shown_pair", 7, self._calc_shown_pair,
+            prerequisites_of_calc=ticket)
 
     def safety_distance(self) -> float:
         return self._safety
@@ -208,6 +216,15 @@ class CollisionGuard(LeafSystem):
         if guarded.nearest >= 0:
             closest[1:] = guarded.witness[guarded.nearest, 2:]
         output.SetFromVector(closest)
+
+    def _calc_shown_pair(self, context, output):
+        guarded = self._eval(context)
+        if not len(guarded.holding):
+            self._calc_closest_pair(context, output)
+            return
+        rows = guarded.witness[list(guarded.holding)]
+        nearest = rows[np.argmin(rows[:, 1])]
+        output.SetFromVector(np.r_[nearest[1], nearest[2:]])
 
     def _calc_guard(self, context, abstract_value):
         # Kept in the cache: arrays of its own.

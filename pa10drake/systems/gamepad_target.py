@@ -32,6 +32,15 @@ STATUS_WORDS = {
                "until the dead-man button is released and pressed again",
     MOVING: "gamepad: driving the hand ({frame} frame)",
 }
+# The same, short enough for a label in the page's control panel.
+STATUS_LABELS = {
+    NO_PAD: "pad: none (press a button)",
+    NO_PAGE: "pad: no page",
+    RELEASED: "pad: dead-man released",
+    STOPPED: "pad: stopped (press LB again)",
+    UNCHANGED: "pad: no change (press LB again)",
+    MOVING: "pad: driving",
+}
 FRAMES = ("world", "tool")
 
 # The discrete state: [status, tool frame (0/1), frame button held (0/1),
