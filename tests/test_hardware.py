@@ -173,8 +173,11 @@ def test_hardware_diagram_without_meshcat_is_figure_2_3():
 def test_the_page_shows_the_drivers_state_at_the_base():
     # The ring at the base: green while the driver runs our session, red
     # while it refuses a command (one not finite, injected on the wire),
-    # green again after.
+    # green again after; the words say so, once each.
+    import io
     from pydrake.geometry import Meshcat
+    from pa10drake.station import ReachableWorkspace
+    from pa10drake.status import ArmStatus
     from pa10drake.driver.driver import COMMAND_CHANNEL
     from pa10drake.lcmtypes import lcmt_pa10_command
     from pa10drake.systems.limit_markers import (
@@ -187,7 +190,11 @@ def test_the_page_shows_the_drivers_state_at_the_base():
     builder.AddSystem(diagram)
     AddEmulatedDriver(builder, lcm, scenario.initial_positions())
     simulator = Simulator(builder.Build())
+    words = io.StringIO()
+    status = ArmStatus(diagram, simulator.get_context(), scenario,
+                       ReachableWorkspace(scenario), out=words)
     simulator.AdvanceTo(0.5)
+    status.check(0.5)
 
     def ring():
         path = "pa10disp/limits/driver"
@@ -209,7 +216,13 @@ def test_the_page_shows_the_drivers_state_at_the_base():
     seen = []
     for k in range(1, 41):
         simulator.AdvanceTo(0.5 + 0.005 * k)
+        status.check(0.5 + 0.005 * k)
         seen.append(ring()[1])
     assert colour(DRIVER_REFUSING) in seen, seen
     simulator.AdvanceTo(1.0)
+    status.check(1.0)
     assert ring() == (True, colour(DRIVER_RUNNING))
+    lines = words.getvalue().splitlines()
+    refused = "the driver refuses commands: rejected not finite"
+    assert [line.split(": ", 1)[1] for line in lines] == [
+        refused, f"over: {refused}"], lines

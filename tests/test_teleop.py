@@ -206,3 +206,76 @@ def test_the_pages_stop_buttons_stop_the_arm_within_100_ms():
     print(f"stop latencies (s): joint {np.round(joint, 3)}, "
           f"pose {np.round(pose, 3)}")
     assert max(joint + pose) < 0.1
+
+
+def test_fine_pose_sliders_move_under_1_mm_and_0_2_degrees_per_pixel():
+    from browser import chromium
+    sync_playwright = pytest.importorskip(
+        "playwright.sync_api", reason="needs playwright (the test extra)"
+    ).sync_playwright
+    if chromium() is None:
+        pytest.skip("no Chromium here (apt-get install chromium)")
+    from pa10drake.station import ReachableWorkspace
+    scenario = LoadScenario("diagrams/pose_teleop.yaml")
+    meshcat = Meshcat()
+    diagram = MakeRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(diagram)
+    simulator.Initialize()
+    sliders = diagram.GetSubsystemByName("pose_slider")
+    # The coarse sliders span the reachable workspace above the table.
+    for (label, low, high, _), (wlow, whigh) in zip(
+            sliders.ranges()[:3], ReachableWorkspace(scenario).ranges()):
+        assert (low, high) == (wlow, whigh), label
+
+    def run_for(seconds):
+        for _ in range(int(seconds / 0.05)):
+            simulator.AdvanceTo(simulator.get_context().get_time() + 0.05)
+            time.sleep(0.05)
+
+    with sync_playwright() as playwright:
+        browser = playwright.chromium.launch(
+            executable_path=chromium(), args=["--no-sandbox", "--disable-gpu"])
+        page = browser.new_page(viewport={"width": 800, "height": 600})
+        page.goto(meshcat.web_url())
+        run_for(1.5)
+        page.get_by_text("Open Controls").click()
+        page.get_by_text("pose fine / coarse", exact=True).click()
+        run_for(1.0)
+        moved = {}
+        for label in ("x (mm, fine)", "yaw (deg, fine)"):
+            before = meshcat.GetSliderValue(label)
+            bar = page.locator("li.cr", has_text=label).locator(".slider")
+            box = bar.bounding_box()
+            # Press at the bar's middle (the value it started at: fine
+            # sliders are centred on it), drag 20 px to the right.
+            x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+            page.mouse.move(x, y)
+            page.mouse.down()
+            page.mouse.move(x + 20, y, steps=10)
+            page.mouse.up()
+            run_for(0.5)
+            moved[label] = meshcat.GetSliderValue(label) - before
+        browser.close()
+    assert sliders.is_fine(sliders.GetMyContextFromRoot(
+        simulator.get_context()))
+    assert 0 < moved["x (mm, fine)"] <= 20 * 1.0
+    assert 0 < moved["yaw (deg, fine)"] <= 20 * 0.2
+
+
+def test_a_target_out_of_reach_is_marked_on_the_target(meshcat):
+    from test_collision import meshcat_visible
+    scenario = LoadScenario("diagrams/pose_teleop.yaml")
+    diagram = MakeRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(0.2)
+    path = "pa10disp/target/out_of_reach"
+    assert not meshcat_visible(meshcat, path)
+    # The far corner of the sliders. box: 1,642 mm from the shoulder.
+    meshcat.SetSliderValue("x (mm)", 1560.0)
+    meshcat.SetSliderValue("y (mm)", 1360.0)
+    simulator.AdvanceTo(0.4)
+    assert meshcat_visible(meshcat, path)
+    meshcat.SetSliderValue("x (mm)", 1000.0)
+    meshcat.SetSliderValue("y (mm)", 500.0)
+    simulator.AdvanceTo(0.6)
+    assert not meshcat_visible(meshcat, path)
