@@ -67,18 +67,6 @@ def _teleoperated(scenario) -> bool:
         isinstance(scenario.joint_task, JointTeleop)
 
 
-def _target_name(scenario) -> str:
-    """The name of the system that gives frm_ctrl its target."""
-    from pa10drake.scenario import GamepadTeleop, PoseTeleop, PressAndSlide
-    if isinstance(scenario.force_task, PressAndSlide):
-        return "press_slide"
-    if isinstance(scenario.target, PoseTeleop):
-        return "pose_slider"
-    if isinstance(scenario.target, GamepadTeleop):
-        return "gamepad"
-    return "move"
-
-
 def _start_meshcat(scenario, args):
     if args.no_meshcat or not scenario.meshcat:
         if args.record:
@@ -225,7 +213,8 @@ def _execute(args, scenario, *, command) -> int:
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
     from pa10drake.plotting import PlotLog
     from pa10drake.scenario import HardwareArm
-    from pa10drake.station import MakeRmrcDiagram, ReachableWorkspace
+    from pa10drake.station import (
+        MakeRmrcDiagram, ReachableWorkspace, TargetName)
     from pa10drake.status import ArmStatus
 
     hardware = isinstance(scenario.arm, HardwareArm)
@@ -256,7 +245,7 @@ def _execute(args, scenario, *, command) -> int:
             f"{scenario.arm.lcm.lcm_url} within {scenario.arm.wait_timeout} s; "
             f"is `pa10drake driver --emulate` running?") from None
     context = simulator.get_context()
-    move = diagram.GetSubsystemByName(_target_name(scenario))
+    move = diagram.GetSubsystemByName(TargetName(scenario))
     move_context = move.GetMyContextFromRoot(context)
     late = _count_late_steps(simulator, scenario) if hardware else None
     sensing = scenario.force_sensor is not None or \

@@ -414,6 +414,18 @@ def _slider_ranges(scenario, model) -> list:
         ReachableWorkspace(scenario, model).ranges(), start)]
 
 
+def TargetName(scenario: Scenario) -> str:
+    """The name of the system that gives frm_ctrl its target in the
+    scenario's diagram."""
+    if isinstance(scenario.force_task, PressAndSlide):
+        return "press_slide"
+    if isinstance(scenario.target, PoseTeleop):
+        return "pose_slider"
+    if isinstance(scenario.target, GamepadTeleop):
+        return "gamepad"
+    return "move"
+
+
 def _make_jinv(params, k_pr, *, force=False) -> JacobianInverse:
     # One number for a radian's length: frm_ctrl's k_pr also scales jinv's
     # rows in radians (set_param changes only frm_ctrl's, at run time).

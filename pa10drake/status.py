@@ -7,6 +7,7 @@ import numpy as np
 
 from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import JOINT_NAMES, POSITION_LIMITS
+from pa10drake.station import TargetName
 from pa10drake.systems.gamepad_target import MOVING, STATUS_LABELS
 from pa10drake.systems.limit_markers import (
     AT_LIMIT, DRIVER_OFF, DRIVER_REFUSING, DRIVER_STOPPING, DriverState,
@@ -43,10 +44,8 @@ class ArmStatus:
         self._safety = (scenario.collision.safety_distance_mm
                         if scenario.collision is not None else None)
         # The target's reach matters when the hand follows it.
-        self._target_name = next(
-            (name for name in ("press_slide", "pose_slider", "gamepad",
-                               "move") if name in self._systems), None) \
-            if np.any(scenario.mixer.cartesian) else None
+        self._target_name = (TargetName(scenario)
+                             if np.any(scenario.mixer.cartesian) else None)
         self._shown = {}
         self._labels = []
 
