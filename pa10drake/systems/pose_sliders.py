@@ -148,7 +148,9 @@ class PoseSliders(ResetSliders):
             values = np.clip(np.round(values / STEP) * STEP,
                              [low for _, low, _, _ in sliders],
                              [high for _, _, high, _ in sliders])
-        self.replace_sliders(sliders, self._home if not fine else values)
+        if fine or self.labels()[0] != LABELS[0]:
+            # New ranges; coarse sliders already there just move.
+            self.replace_sliders(sliders, values if fine else self._home)
         for label, value in zip(self.labels(), values):
             self._meshcat.SetSliderValue(label, value)
 
