@@ -34,7 +34,7 @@ demo: $(STAMP)
 	$(VENV)/bin/pa10drake sim --log $(OUT)/demo.npz --record $(OUT)/demo.html --plot $(OUT)/demo.png
 
 # pytest's exit code 5 (no tests collected) is a failure, not a pass.
-# PYTEST_ARGS: more of pytest's options, e.g. PYTEST_ARGS='-m latency'.
+# PYTEST_ARGS: more of pytest's options, e.g. PYTEST_ARGS='-m realtime'.
 PYTEST_ARGS ?=
 test: $(STAMP)
 	$(PY) -m pytest -q -ra $(PYTEST_ARGS); rc=$$?; \

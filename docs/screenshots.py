@@ -1,12 +1,14 @@
 #!/usr/bin/env python3
-"""The README's pictures of the two teleoperation pages, controls open.
+"""The README's pictures of the three teleoperation pages, controls open.
 
-Runs diagrams/joint_teleop.yaml and diagrams/pose_teleop.yaml in this
-process with a Meshcat of its own, opens each page in headless Chromium
-(through Playwright, on the system's `chromium`), opens the controls as a
-user would, moves the sliders and saves docs/joint_teleop.png and
-docs/pose_teleop.png. Needs `pip install playwright` (no browser download:
-it drives /usr/bin/chromium or CHROMIUM=path).
+Runs diagrams/joint_teleop.yaml, diagrams/pose_teleop.yaml and
+diagrams/gamepad_teleop.yaml in this process with a Meshcat of its own,
+opens each page in headless Chromium (through Playwright, on the system's
+`chromium`), opens the controls as a user would, moves the sliders (or a
+gamepad injected into the page) and saves docs/joint_teleop.png,
+docs/pose_teleop.png and docs/gamepad_teleop.png. Needs `pip install
+playwright` (no browser download: it drives /usr/bin/chromium or
+CHROMIUM=path).
 
     .venv/bin/python docs/screenshots.py
 """
@@ -21,8 +23,10 @@ import numpy as np
 from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
-from pa10drake.scenario import LoadScenario
-from pa10drake.station import MakeRmrcDiagram
+from pa10drake.scenario import LoadScenario, Obstacle, Pose, Sphere
+from pa10drake.station import MakeRmrcDiagram, ReachableWorkspace
+from pa10drake.status import ArmStatus
+from pa10drake.systems.gamepad_target import LEFT_BUMPER, LEFT_Y
 
 DOCS = Path(__file__).resolve().parent
 REPO = DOCS.parent
@@ -77,6 +81,44 @@ def pose_teleop(meshcat, simulator):
     run_for(simulator, 6.0)
 
 
+def gamepad_teleop(browser, out):
+    """The pad pushes the hand along +x into a ball beside it: the guard
+    holds the tool off it, the pair is drawn, and the page says so."""
+    import sys
+    sys.path.insert(0, str(REPO / "tests"))
+    from gamepad_page import INIT_SCRIPT, connect_pad, set_pad
+    meshcat = Meshcat()
+    # Close to the hand and the ball, from the front-right.
+    meshcat.SetCameraPose(np.array([1.75, -0.45, 0.85]),
+                          np.array([1.0, 0.45, 0.4]))
+    scenario = LoadScenario(str(REPO / "diagrams" / "gamepad_teleop.yaml"))
+    scenario.obstacles.append(Obstacle(
+        name="ball", shape=Sphere(radius_mm=60.0),
+        pose=Pose(xyz_mm=[1160.0, 520.0, 340.0])))
+    diagram = MakeRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(diagram)
+    simulator.Initialize()
+    status = ArmStatus(diagram, simulator.get_context(), scenario,
+                       ReachableWorkspace(scenario), meshcat)
+
+    def run(seconds):
+        for _ in range(int(seconds / 0.05)):
+            run_for(simulator, 0.05, step=0.01)
+            status.check(simulator.get_context().get_time())
+
+    page = browser.new_page(viewport={"width": 1280, "height": 760})
+    page.add_init_script(INIT_SCRIPT)
+    page.goto(meshcat.web_url())
+    run(1.0)
+    page.get_by_text("Open Controls").click()
+    connect_pad(page)
+    set_pad(page, axes={LEFT_Y: -0.5}, buttons={LEFT_BUMPER: 1.0})
+    run(2.0)
+    page.screenshot(path=str(out))
+    page.close()
+    print(f"wrote {out}")
+
+
 def main():
     from playwright.sync_api import sync_playwright
     chromium = os.environ.get("CHROMIUM") or shutil.which("chromium")
@@ -87,6 +129,7 @@ def main():
               DOCS / "joint_teleop.png")
         shoot(browser, "pose_teleop.yaml", pose_teleop,
               DOCS / "pose_teleop.png")
+        gamepad_teleop(browser, DOCS / "gamepad_teleop.png")
         browser.close()
 
 

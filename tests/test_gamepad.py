@@ -60,10 +60,9 @@ def test_pad_twist_maps_each_control_to_its_axis(control, twist):
     np.testing.assert_allclose(PadTwist(*pad(**control)), twist, atol=1e-12)
 
 
-SCENARIO = ("{target: !GamepadTeleop {max_unchanged_s: 1.5}, "
-            "joint_task: !Posture {gain: 0.5}, "
-            "mixer: {joint: [1, 1, 1, 1, 1, 1, 1]}, "
-            "jinv: {priority: strict}}")
+SCENARIO = "diagrams/gamepad_teleop.yaml"
+# The unchanging-page hold sooner than the scenario's 3 s.
+SOONER = "{target: !GamepadTeleop {max_unchanged_s: 1.5}}"
 
 
 class PadSession:
@@ -71,9 +70,9 @@ class PadSession:
     injected pad, and a record of (wall clock, frm_ctrl's hand speed, mm/s)
     at every step."""
 
-    def __init__(self, page, scenario_text=SCENARIO):
+    def __init__(self, page):
         self.meshcat = Meshcat()
-        self.diagram = MakeRmrcDiagram(LoadScenario(text=scenario_text),
+        self.diagram = MakeRmrcDiagram(LoadScenario(SCENARIO, text=SOONER),
                                        self.meshcat, log=True)
         self.simulator = Simulator(self.diagram)
         self.target = self.diagram.GetSubsystemByName("gamepad")
@@ -254,10 +253,10 @@ def test_an_unplugged_pad_holds_the_hand(browser_page):
     assert np.abs(held).max() < 0.05
 
 
-@pytest.mark.latency
+@pytest.mark.realtime
 def test_releasing_or_unplugging_the_pad_stops_the_hand_within_100_ms(
         browser_page):
-    # Wall-clock: run on a quiet machine (CI runs the latency tests alone).
+    # Wall-clock: run on a quiet machine (CI runs the realtime tests alone).
     session = driving(browser_page, {LEFT_Y: -1.0})
     for _ in range(3):
         schedule_pad(session.page, 0.2, buttons={LEFT_BUMPER: 0.0})

@@ -12,7 +12,12 @@ import pytest
 from browser import chromium
 from test_hardware_processes import _can_unshare, in_namespace, pa10drake
 
+# Wall-clock: the emulated arm moves in real time, and with another suite on
+# the two cores the commands reach the driver late (135-181 mm/s and 56 mm
+# of coasting measured so): run on a quiet machine (CI runs the realtime
+# tests alone, after the suites).
 pytestmark = [
+    pytest.mark.realtime,
     pytest.mark.skipif(not _can_unshare(),
                        reason="cannot create a network namespace here "
                               "(unshare -n needs root or user namespaces)"),
@@ -101,14 +106,18 @@ def test_the_pad_drives_the_real_arm_over_lcm_and_stops_on_release(
     pressed, released = float(data["pressed"]), float(data["released"])
     still = at(pressed) - hand[0]
     assert np.abs(still).max() < 0.5
+    # The speed: a line through the hand's y in the middle of the motion
+    # (the ends are the page's time stamps; the arm sees them a frame or
+    # so later).
+    middle = (t > pressed + 0.4) & (t < released - 0.2)
+    speed = np.polyfit(t[middle], hand[middle, 1], 1)[0]
+    assert speed == pytest.approx(200.0, rel=0.05)
     moved = at(released) - at(pressed + 0.3)
-    assert moved[1] / (released - pressed - 0.3) == pytest.approx(200.0,
-                                                                   rel=0.05)
     assert np.abs(moved[[0, 2]]).max() < 0.05 * moved[1]
     coasted = at(released + 0.5) - at(released)
     assert 0 <= coasted[1] < 40.0
     rest = hand[t > released + 0.5]
     assert np.ptp(rest, axis=0).max() < 0.5
-    print(f"over LCM: {moved[1]:.1f} mm in {released - pressed - 0.3:.2f} s "
-          f"held, coasted {coasted[1]:.1f} mm after the release, then "
+    print(f"over LCM: {speed:.1f} mm/s while held, coasted "
+          f"{coasted[1]:.1f} mm after the release, then "
           f"within {np.ptp(rest, axis=0).max():.2f} mm")

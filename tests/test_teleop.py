@@ -123,6 +123,7 @@ def page_stop_latencies(scenario_file, button, start_moving, trials=3):
     still: with the Cartesian task on (pose teleop) the hand speed frm_ctrl
     commands below 1 mm/s (the posture task may go on in the null space),
     else every joint command below 0.001 rad/s."""
+    import gc
     import threading
     from browser import chromium
     sync_playwright = pytest.importorskip(
@@ -175,13 +176,20 @@ def page_stop_latencies(scenario_file, button, start_moving, trials=3):
             clicks.extend(t / 1000 for t in page.evaluate("window.clicks"))
             browser.close()
 
-    thread = threading.Thread(target=browse)
-    thread.start()
-    while thread.is_alive():
-        simulator.AdvanceTo(simulator.get_context().get_time() + 0.05)
-        if requests:
-            requests.pop()
-            start_moving(meshcat)
+    # A Meshcat must be destroyed on the thread that made it: no garbage
+    # collection (of earlier tests' diagrams) while the page's thread runs.
+    gc.collect()
+    gc.disable()
+    try:
+        thread = threading.Thread(target=browse)
+        thread.start()
+        while thread.is_alive():
+            simulator.AdvanceTo(simulator.get_context().get_time() + 0.05)
+            if requests:
+                requests.pop()
+                start_moving(meshcat)
+    finally:
+        gc.enable()
     assert len(clicks) == trials
     latencies = []
     for clicked in clicks:
@@ -190,9 +198,9 @@ def page_stop_latencies(scenario_file, button, start_moving, trials=3):
     return latencies
 
 
-@pytest.mark.latency
+@pytest.mark.realtime
 def test_the_pages_stop_buttons_stop_the_arm_within_100_ms():
-    # Wall-clock: run on a quiet machine (CI runs the latency tests alone).
+    # Wall-clock: run on a quiet machine (CI runs the realtime tests alone).
     def turn_e1(meshcat):
         meshcat.SetSliderValue("E1 (rad/s)", 0.5)
 

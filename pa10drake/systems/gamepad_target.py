@@ -15,9 +15,11 @@ BACK, START = 8, 9
 DPAD_UP, DPAD_DOWN, DPAD_LEFT, DPAD_RIGHT = range(12, 16)
 NUM_AXES, NUM_BUTTONS = 4, 17
 PRESSED = 0.5  # a button's value from which it counts as held
-# A hand whose frame changed by less than this between polls (mm, and
-# rotation entries) has come to rest.
+# A hand whose frame changes by less than AT_REST between polls (mm, and
+# rotation entries) for REST_S (s) has come to rest: long enough that a
+# real arm's measurements, which can arrive late, show its coasting.
 AT_REST = 0.01
+REST_S = 0.2
 
 # What the pad is doing (the ``status`` output), in words for the page and
 # the terminal.
@@ -46,12 +48,14 @@ FRAMES = ("world", "tool")
 # The discrete state: [status, tool frame (0/1), frame button held (0/1),
 # the latched status (STOPPED, UNCHANGED or 0), time of the last change,
 # capturing (0/1: stopped, the target is the hand itself until it comes to
-# rest), the twist (6: mm/s, rad/s, in the control
-# frame), the hold frame (12), the last reading (NUM_AXES + NUM_BUTTONS)].
-_STATUS, _TOOL, _FRAME_HELD, _LATCHED, _CHANGED, _CAPTURING = range(6)
-_TWIST = slice(6, 12)
-_HOLD = slice(12, 24)
-_READING = slice(24, 24 + NUM_AXES + NUM_BUTTONS)
+# rest), the time the hand was last seen moving, the twist (6: mm/s, rad/s,
+# in the control frame), the hold frame (12: while capturing, the hand at
+# the last poll), the last reading (NUM_AXES + NUM_BUTTONS)].
+_STATUS, _TOOL, _FRAME_HELD, _LATCHED, _CHANGED, _CAPTURING, _MOVED = \
+    range(7)
+_TWIST = slice(7, 13)
+_HOLD = slice(13, 25)
+_READING = slice(25, 25 + NUM_AXES + NUM_BUTTONS)
 
 
 def RadialDeadzone(x, y, deadzone):
@@ -125,9 +129,9 @@ class GamepadTarget(LeafSystem):
     the hand's current frame ``cur_frm`` moved by that twist times
     ``lookahead`` (s; frm_ctrl's k_pv), so frm_ctrl commands the twist
     itself. When the pad stops driving, ``frame`` follows the hand until
-    it comes to rest (it moves less than AT_REST between polls), then holds
-    that pose (at first the start ``frame``): nothing pulls a coasting arm
-    back.
+    it comes to rest (it moves less than AT_REST between polls for REST_S),
+    then holds that pose (at first the start ``frame``): nothing pulls a
+    coasting arm back.
 
     The hand moves only while the dead-man button (``deadman_button``, the
     left bumper; ``deadman=False``: no such rule) is held. It holds still
@@ -248,8 +252,10 @@ class GamepadTarget(LeafSystem):
             # then where it rests.
             if old[_STATUS] == MOVING or old[_CAPTURING]:
                 cur = self._cur_frm.Eval(context)
-                new[_CAPTURING] = old[_STATUS] == MOVING or np.abs(
-                    cur - old[_HOLD]).max() > AT_REST
+                if old[_STATUS] == MOVING or np.abs(
+                        cur - old[_HOLD]).max() > AT_REST:
+                    new[_MOVED] = t
+                new[_CAPTURING] = t - new[_MOVED] < REST_S
                 new[_HOLD] = cur
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(
             new)
