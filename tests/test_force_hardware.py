@@ -9,10 +9,15 @@ from test_hardware_processes import _can_unshare, in_namespace, pa10drake
 
 from pa10drake.systems.wrench_conditioner import NOT_FINITE, OK, STALE
 
-pytestmark = pytest.mark.skipif(
-    not _can_unshare(),
-    reason="cannot create a network namespace here (unshare -n needs "
-           "root or user namespaces)")
+# Three real-time processes: run on a quiet machine (CI runs the realtime
+# tests alone, after the suites; beside them one run held RMS 1.9 N).
+pytestmark = [
+    pytest.mark.realtime,
+    pytest.mark.skipif(
+        not _can_unshare(),
+        reason="cannot create a network namespace here (unshare -n needs "
+               "root or user namespaces)"),
+]
 
 SCENARIO = "diagrams/hardware_press.yaml"
 START = ["--initial-positions-deg", "0", "45", "0", "100", "0", "35", "0"]

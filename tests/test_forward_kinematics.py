@@ -14,7 +14,8 @@ from dh_model import dh_flange_pose, rotation_angle, rotation_log
 from pa10drake.frames import (
     IDENTITY_FRAME, compose_frames, frame_from_transform)
 from pa10drake.pa10 import POSITION_LIMITS
-from pa10drake.scenario import JointTeleop, LoadScenario, PoseTeleop
+from pa10drake.scenario import (
+    GamepadTeleop, JointTeleop, LoadScenario, PoseTeleop)
 from pa10drake.station import MakeRmrcDiagram
 from pa10drake.systems import ForwardKinematics
 
@@ -157,9 +158,9 @@ def test_every_scenario_sets_the_specification_tool_in_pa10fk(source):
     scenario = LoadScenario(DIAGRAMS / source) if source else LoadScenario()
     np.testing.assert_allclose(frame_from_transform(scenario.tool.transform()),
                                SPEC_TOOL, atol=1e-12)
-    meshcat = Meshcat() if isinstance(
-        scenario.joint_task, JointTeleop) or isinstance(
-        scenario.target, PoseTeleop) else None  # the sliders need one
+    teleop = isinstance(scenario.joint_task, JointTeleop) or isinstance(
+        scenario.target, (PoseTeleop, GamepadTeleop))
+    meshcat = Meshcat() if teleop else None  # the page's controls need one
     diagram = MakeRmrcDiagram(scenario, meshcat, lcm=DrakeLcm("memq://"))
     pa10fk = diagram.GetSubsystemByName("pa10fk")
     context = pa10fk.GetMyContextFromRoot(diagram.CreateDefaultContext())
