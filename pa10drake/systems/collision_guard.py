@@ -26,7 +26,7 @@ _TOLERANCE = 1e-9  # mm/s, on a damper
 _IMMOVABLE = 1e-6  # mm/rad: a distance no joint changes
 
 
-# The kernel's shape kinds (clearance_rows in _kernels.c).
+# The kernel's shape kinds (its clearance_rows).
 _SPHERE, _CAPSULE, _BOX, _CYLINDER = range(4)
 
 
