@@ -280,12 +280,14 @@ def test_pose_units():
 
 
 def readme_scenario_blocks():
-    text = (REPO / "README.md").read_text()
-    section = text.split("### Scenarios (`diagrams/*.yaml`)")[1].split("\n## ")[0]
-    return [block.split("```")[0] for block in section.split("```yaml\n")[1:]]
+    """The ```yaml blocks of the scenario reference, docs/scenarios.md."""
+    text = (REPO / "docs" / "scenarios.md").read_text()
+    return [block.split("```")[0] for block in text.split("```yaml\n")[1:]]
 
 
 def test_every_readme_scenario_block_is_a_complete_file_that_builds():
+    """Every block of docs/scenarios.md (the README links it) loads and
+    builds; the first is the default scenario written out."""
     from pydrake.geometry import Meshcat
     from pydrake.lcm import DrakeLcm
     blocks = readme_scenario_blocks()
