@@ -19,7 +19,7 @@ export DRAKE_DEPRECATION_RUNTIME_SEVERITY = error
 
 venv: $(STAMP)
 
-$(STAMP): pyproject.toml setup.py pa10drake/_kernels.c
+$(STAMP): pyproject.toml setup.py $(wildcard kernels/*.[ch])
 	@test -x $(PY) || test -n "$(PYTHON)" || { echo "make: no Python 3.11, \
 	3.12 or 3.13 found on the PATH; install one or pass PYTHON=/path/to/python3.x" >&2; exit 1; }
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)

@@ -1,0 +1,37 @@
+/* The module's functions, one per kernel, each defined in the file of its
+ * concern; module.c lists them in the method table. All are METH_FASTCALL:
+ * (self, args, nargs). */
+
+#ifndef PA10DRAKE_KERNELS_METHODS_H
+#define PA10DRAKE_KERNELS_METHODS_H
+
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+
+#define KERNEL(name) \
+    PyObject *name(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+
+/* arguments.c */
+KERNEL(all_finite);
+KERNEL(any_nonzero);
+/* kinematics.c */
+KERNEL(frame_control);
+KERNEL(compose_frame);
+KERNEL(jacobian_rows);
+KERNEL(tool_kinematics);
+KERNEL(weight_rows);
+/* joints.c */
+KERNEL(integrate_joints);
+/* jinv.c */
+KERNEL(jinv_solve);
+/* clearance.c */
+KERNEL(clearance_rows);
+/* wrench.c */
+KERNEL(wrench_step);
+KERNEL(admittance_step);
+KERNEL(stop_step);
+KERNEL(task_frame_rows);
+
+#undef KERNEL
+
+#endif
