@@ -29,5 +29,6 @@ obstacles:
   - name: table
     shape: !Box {size_mm: [1600.0, 1400.0, 50.0]}
     pose: {xyz_mm: [700.0, 300.0, 75.0]}
-collision: {safety_distance_mm: 20.0, influence_distance_mm: 100.0}
+collision: {safety_distance_mm: 20.0, influence_distance_mm: 100.0,
+            allow_unsafe_start: false}
 meshcat: true

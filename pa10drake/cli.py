@@ -54,7 +54,41 @@ def _collect_log(diagram, context):
                  "force_status", "stopped"):
         if name in arrays:
             arrays[name] = arrays[name][:, 0]
+    if "guard_state" in arrays:
+        # The names of the pairs guard_state's indices refer to.
+        arrays["guard_pairs"] = np.array([
+            f"{a} and {b}" for a, b in
+            diagram.GetSubsystemByName("guard").pair_labels()])
     return arrays
+
+
+def _print_guard_summary(arrays, scenario):
+    """The clearance, and each time the guard pushed the arm out of the
+    safety distance or stopped it: when, which pairs, why."""
+    from pa10drake.systems.collision_guard import HOLDS, MODE_WORDS, PASSES
+    active = arrays["active_constraints"]
+    print(f"clearance: smallest {arrays['min_distance'].min():.1f} "
+          f"mm (safety {scenario.collision.safety_distance_mm:g} "
+          f"mm); guard constraints active in "
+          f"{np.count_nonzero(active > 0)} of {active.size} steps "
+          f"(at most {int(active.max())} at once), arm stopped by "
+          f"the guard in {np.count_nonzero(active < 0)}")
+    state, t, names = arrays["guard_state"], arrays["t"], arrays["guard_pairs"]
+    modes = state[:, 0].astype(int)
+    for mode in sorted(set(modes.tolist()) - {PASSES, HOLDS}, reverse=True):
+        steps = np.flatnonzero(modes == mode)
+        pairs = {}
+        for row in state[steps]:
+            for pair, distance in zip(row[1::2], row[2::2]):
+                if pair >= 0:
+                    pairs[int(pair)] = min(distance, pairs.get(int(pair),
+                                                               np.inf))
+        which = ", ".join(f"{names[pair]} (closest {distance:.1f} mm)"
+                          for pair, distance in sorted(
+                              pairs.items(), key=lambda item: item[1]))
+        print(f"guard, {steps.size} steps from t = {t[steps[0]]:.3f} to "
+              f"{t[steps[-1]]:.3f} s: {MODE_WORDS[mode]}"
+              + (f": {which}" if which else ""))
 
 
 LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "::1")
@@ -276,13 +310,7 @@ def _execute(args, scenario, *, command) -> int:
         print(f"arrivals: {arrivals}; final "
               f"{_waypoint_text(scenario, move, move_context) or 'target'}")
         if "min_distance" in arrays:
-            active = arrays["active_constraints"]
-            print(f"clearance: smallest {arrays['min_distance'].min():.1f} "
-                  f"mm (safety {scenario.collision.safety_distance_mm:g} "
-                  f"mm); guard constraints active in "
-                  f"{np.count_nonzero(active > 0)} of {active.size} steps "
-                  f"(at most {int(active.max())} at once), arm stopped by "
-                  f"the guard in {np.count_nonzero(active < 0)}")
+            _print_guard_summary(arrays, scenario)
         if "force_status" in arrays:
             _print_force_summary(arrays, scenario)
         if args.log is not None:
@@ -412,11 +440,12 @@ def _add_run_arguments(command, *, default_scenario):
              "localhost: yes, let the network's browsers drive the real arm")
     command.add_argument("--log", metavar="F.npz", default=None,
                          help="write t, th, vel, frame, target, state, "
-                              "diagnostics, min_distance and "
-                              "active_constraints arrays (with the wrist "
-                              "sensor also wrench_raw, wrench, "
-                              "force_status, stopped, and with a force "
-                              "task force, wrench_ref, force_vel)")
+                              "diagnostics, min_distance, "
+                              "active_constraints and guard_state arrays "
+                              "(and guard_pairs, the names of its pairs; "
+                              "with the wrist sensor also wrench_raw, "
+                              "wrench, force_status, stopped, and with a "
+                              "force task force, wrench_ref, force_vel)")
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -207,9 +207,12 @@ class CollisionParams:
     """The collision guard: no checked pair (arm or tool against an
     obstacle, link against non-adjacent link) comes closer than
     ``safety_distance_mm``; pairs within ``influence_distance_mm`` are
-    watched."""
+    watched. A simulation whose start has a pair inside the safety
+    distance is refused, unless ``allow_unsafe_start`` (the guard then
+    first pushes the arm out); the real arm starts where it is."""
     safety_distance_mm: float = 20.0
     influence_distance_mm: float = 100.0
+    allow_unsafe_start: bool = False
 
 
 @dataclasses.dataclass

@@ -38,20 +38,22 @@ from pa10drake.systems import (
     ProtectiveStop, ScriptedPushes, TaskFrameRotation, VelocitySliders,
     WrenchConditioner, WrenchSensor)
 from pa10drake.systems.admittance_controller import AXES
+from pa10drake.systems.collision_guard import PairWords
 from pa10drake.systems.jacobian_inverse import default_row_scale
 
 # The signals MakeRmrcDiagram(log=True) records, each in a vector logger
 # named log_<name>: the arm's angles, the joint velocities it is sent (the
 # guard's), jinv's diagnostics, the hand frame (coord_trans), the target
-# (move), frm_ctrl's state, and the guard's smallest distance (mm) and
-# number of active constraints.
+# (move), frm_ctrl's state, and the guard's smallest distance (mm), number
+# of active constraints and state (its mode and the pairs it holds).
 # With the wrist sensor also: its raw reading, the conditioned wrench (both
 # sensor frame), the conditioning's status, force_stop's state, and with a
 # force task the measured wrench and the reference in its control frame at
 # the tool point (force, wrench_ref) and its hand velocity (force_vel, world
 # frame, mm/s and rad/s).
 LOGGED_SIGNALS = ("th", "vel", "frame", "target", "state", "diagnostics",
-                  "min_distance", "active_constraints", "wrench_raw",
+                  "min_distance", "active_constraints", "guard_state",
+                  "wrench_raw",
                   "wrench", "force_status", "stopped", "force", "wrench_ref",
                   "force_vel")
 
@@ -546,6 +548,8 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
                 safety_distance=scenario.collision.safety_distance_mm,
                 influence_distance=scenario.collision.influence_distance_mm,
                 touchable=touchable))
+        if not isinstance(scenario.arm, HardwareArm):
+            _check_start_clearance(guard, scenario)
         connect(command, guard.GetInputPort("vel"))
         connect(mixer.GetOutputPort("out"), guard.GetInputPort("y_jacob"))
         connect(arm.th, guard.GetInputPort("th"))
@@ -576,6 +580,27 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
         j_jacob=j_jacob, arm=arm.system, joint_task=joint_task.system,
         guard=guard, query_object=query_object, arm_ports=arm, model=model,
         force=force, pushes=pushes)
+
+
+def _check_start_clearance(guard, scenario):
+    """A simulation starts where the scenario says: refused when a checked
+    pair starts inside the safety distance (the guard would spend the run
+    pushing it out), unless the scenario allows it. The real arm starts
+    where it is; the guard recovers from there."""
+    if scenario.collision.allow_unsafe_start:
+        return
+    pairs = guard.pairs_within_safety(scenario.initial_positions())
+    if not pairs:
+        return
+    safety = guard.safety_distance()
+    more = (f" (and {len(pairs) - 1} more pair{'s' * (len(pairs) > 2)})"
+            if len(pairs) > 1 else "")
+    raise ValueError(
+        f"scenario: initial_joint_angles_deg: "
+        f"{PairWords(*pairs[0])} (safety {safety:g} mm){more}; start "
+        f"elsewhere, move the "
+        f"obstacle, or set collision: {{allow_unsafe_start: true}} to start "
+        f"there on purpose (the guard then pushes the arm out first)")
 
 
 def _force_axes(task) -> np.ndarray:
@@ -821,6 +846,7 @@ def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
                 "min_distance")
             signals["active_constraints"] = systems.guard.GetOutputPort(
                 "active")
+            signals["guard_state"] = systems.guard.GetOutputPort("state")
         force = systems.force
         if force is not None:
             signals["wrench_raw"] = force.sensor.GetOutputPort("wrench")

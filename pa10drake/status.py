@@ -8,6 +8,8 @@ import numpy as np
 from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import JOINT_NAMES, POSITION_LIMITS
 from pa10drake.station import TargetName
+from pa10drake.systems.collision_guard import (
+    HOLDS, MODE_WORDS, PASSES, RECOVERS, PairWords)
 from pa10drake.systems.gamepad_target import MOVING, STATUS_LABELS
 from pa10drake.systems.limit_markers import (
     AT_LIMIT, DRIVER_OFF, DRIVER_REFUSING, DRIVER_STOPPING, DriverState,
@@ -15,6 +17,8 @@ from pa10drake.systems.limit_markers import (
 
 # The page's status button starts with this (its label is the words).
 PAGE_PREFIX = "arm: "
+# The page's short words for the guard's modes (any other: stopped).
+GUARD_LABELS = {HOLDS: "holds", RECOVERS: "pushes out"}
 # The driver's fault codes in words.
 FAULT_WORDS = {
     getattr(lcmt_pa10_status, name): name.lower().replace("_", " ")
@@ -75,24 +79,21 @@ class ArmStatus:
                     f"limit ±{np.rad2deg(limit):.0f}°)",
                     f"{name} at its limit")
         if "guard" in self._systems:
-            active = self._port("guard", "active")[0]
-            if active != 0:
-                guard = self._systems["guard"]
-                pairs = guard.holding_pairs(guard.GetMyContextFromRoot(
-                    self._context))
-                verb = ("stopped the arm" if active < 0
-                        else "holds the arm back")
-                which = ", ".join(f"{a} and {b}" for a, b, _ in pairs) or \
-                    "angles not finite"
-                apart = "; ".join(f"{a} and {b} {d:.1f} mm apart"
-                                  for a, b, d in pairs) or \
-                    "the angles are not finite"
+            guard = self._systems["guard"]
+            guard_context = guard.GetMyContextFromRoot(self._context)
+            mode = guard.mode(guard_context)
+            if mode != PASSES:
+                pairs = guard.holding_pairs(guard_context)
+                which = ", ".join(f"{a} and {b}" for a, b, _ in pairs)
+                apart = "; ".join(PairWords(*pair) for pair in pairs)
                 first = (f"{pairs[0][0]}–{pairs[0][1].split('/')[-1]}"
-                         if pairs else "angles not finite")
-                reasons[("guard", f"{verb} {which}")] = (
-                    f"the collision guard {verb}: {apart} (safety "
-                    f"{self._safety:g} mm)",
-                    f"guard {'stopped' if active < 0 else 'holds'}: {first}")
+                         if pairs else "")
+                reasons[("guard", f"{mode} {which}")] = (
+                    f"the collision guard {MODE_WORDS[mode]}"
+                    + (f": {apart}" if apart else "")
+                    + f" (safety {self._safety:g} mm)",
+                    f"guard {GUARD_LABELS.get(mode, 'stopped')}"
+                    + (f": {first}" if first else ""))
         if self._target_name is not None:
             target = self._port(self._target_name, "frame")
             short = self._workspace.shortfall(target[9:])

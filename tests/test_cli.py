@@ -157,7 +157,7 @@ def test_sim_says_what_holds_the_arm_once_per_change():
              if line.startswith("t = ")]
     assert "target out of reach by 70.0 mm" in lines[0]
     held = [line for line in lines if "the collision guard holds the arm "
-            "back: tool and obstacle/table" in line]
+            "back: tool is " in line and "mm from obstacle 'table'" in line]
     assert len(held) == 1 and "(safety 20 mm)" in held[0]
     assert len(lines) <= 4  # one line per change, not per step
     # A joint driven into its limit: said when it gets there.

@@ -272,16 +272,20 @@ def test_random_worlds_never_come_closer_than_the_safety_distance(
         scenario.mixer.joint = [1.0] * 7
     scenario.target.poses = [Pose(xyz_mm=list(target),
                                   rpy_deg=[0.0, 0.0, 75.0])]
-    diagram = MakeRmrcDiagram(scenario, log=True)
+    try:
+        diagram = MakeRmrcDiagram(scenario, log=True)
+    except ValueError as e:
+        # An obstacle placed on the arm: refused, naming the pair.
+        assert str(e).startswith("scenario: initial_joint_angles_deg: ")
+        assert " mm inside " in str(e) or " mm from " in str(e), e
+        return
     simulator = Simulator(diagram)
     simulator.AdvanceTo(0.0)
     context = simulator.get_context()
     guard = diagram.GetSubsystemByName("guard")
     start = guard.GetOutputPort("min_distance").Eval(
         guard.GetMyContextFromRoot(context))[0]
-    # (The default tool starts 25.000 mm from the W1 housing.)
-    if start < SAFETY_MM + 1.0:
-        return  # an obstacle placed on the arm: not a start anyone makes
+    assert start >= SAFETY_MM
     simulator.AdvanceTo(2.0)
     distance = diagram.GetSubsystemByName("log_min_distance").FindLog(
         context).data()

@@ -5,6 +5,7 @@ import numpy as np
 
 from pydrake.common.value import AbstractValue
 from pydrake.geometry import Box, Capsule, Cylinder, Role, Sphere
+from pydrake.solvers import ClarabelSolver, MathematicalProgram
 from pydrake.systems.framework import LeafSystem
 
 from pa10drake import _kernels
@@ -24,6 +25,34 @@ DEFAULT_DAMPER_TIME_CONSTANT = 0.2
 MAX_ACTIVE_CONSTRAINTS = 6
 _TOLERANCE = 1e-9  # mm/s, on a damper
 _IMMOVABLE = 1e-6  # mm/rad: a distance no joint changes
+# A pair deeper than this inside the safety distance (mm) is recovered by
+# the recovery's solve; shallower ones (a lagging arm's overshoot) by the
+# re-solve's push-out rows.
+RECOVERY_DEPTH_MM = 1.0
+# A pair whose distance changes less than this with every joint (mm/rad)
+# is not pushed out: a radian for a mm (a shoulder link turning about its
+# own axis inside an obstacle). It is kept from coming closer.
+RECOVERABLE_MM_PER_RAD = 1.0
+# The recovery's weight of the push-out rate ((rad/mm)²): a pair whose
+# distance changes by ρ mm per rad is pushed out at ρ²/(ρ² + 20²) of its
+# rate (99 % for an arm link's 200 mm/rad), the rest of the motion kept as
+# close to jinv's as the dampers allow.
+_PUSH_WEIGHT = 1.0 / 20.0 ** 2
+_SOLVER_TOLERANCE = 1e-6  # mm/s: the recovery's answer checked to this
+
+# The guard's ``state`` modes (the first value).
+PASSES, HOLDS, RECOVERS = 0, 1, 2
+STOPPED_NO_MOTION, STOPPED_NOT_FINITE, STOPPED_SOLVER = -1, -2, -3
+MODE_WORDS = {
+    HOLDS: "holds the arm back",
+    RECOVERS: "pushes the arm out of the safety distance",
+    STOPPED_NO_MOTION: "stopped the arm: every motion brings a pair closer "
+                       "than its damper allows",
+    STOPPED_NOT_FINITE: "stopped the arm: the joint angles are not finite",
+    STOPPED_SOLVER: "stopped the arm: the recovery's solve failed",
+}
+# How many of the held pairs ``state`` reports.
+STATE_PAIRS = 3
 
 
 # The kernel's shape kinds (its clearance_rows).
@@ -37,16 +66,19 @@ class _Guarded:
     the dampers the re-solve kept (empty when ``vel`` passed)."""
 
     __slots__ = ("vel", "min_distance", "active", "witness", "nearest",
-                 "holding")
+                 "holding", "mode")
 
     def __init__(self, vel, min_distance, active, witness, nearest,
-                 holding=()):
+                 holding=(), mode=None):
         self.vel = vel
         self.min_distance = min_distance
         self.active = active
         self.witness = witness
         self.nearest = nearest
         self.holding = holding
+        self.mode = mode if mode is not None else (
+            PASSES if active == 0 else HOLDS if active > 0
+            else STOPPED_NO_MOTION)
 
 
 class _GuardValue:
@@ -73,6 +105,7 @@ class CollisionGuard(LeafSystem):
         - active
         - closest_pair
         - shown_pair
+        - state
 
     ``vel`` (7, rad/s) is jinv's solution for the mixer's sequence
     ``y_jacob`` at the arm's angles ``th``. The pairs checked are the
@@ -95,7 +128,17 @@ class CollisionGuard(LeafSystem):
     does not approach continues, the hand slides along the obstacle.
     Repeated while another damper is violated, up to MAX_ACTIVE_CONSTRAINTS
     rows; what the (damped) solve leaves approaching too fast is then
-    scaled down whole, and if nothing suffices the output is zero.
+    scaled down whole.
+
+    A pair deeper than RECOVERY_DEPTH_MM inside the safety distance (the
+    real arm started there, or a scenario that allows it), or dampers the
+    re-solve cannot meet, go to the recovery's solve instead (a small
+    quadratic program, Clarabel): no pair under the safety distance comes
+    closer, no other gap closes faster than its damper, every joint within
+    its speed (and joint-limit) bounds, and within those the push-out rate
+    (d_s − d) / τ of the pairs under the safety distance first, the task
+    after it. So the arm backs out, then goes on toward the target. The
+    output is zero only when the angles are not finite or that solve fails.
     ``min_distance`` (1, mm) is the smallest d, the influence distance when no pair is
     within it; ``active`` (1) the number of rows of the re-solve (0 when
     ``vel`` passed unchanged; −1 when the arm was stopped);
@@ -105,8 +148,11 @@ class CollisionGuard(LeafSystem):
     W1 housing, inside the wrist, while the table holds the arm).
     ``closest_pair`` (7, mm) [d, witness point on A, witness point on B]
     (world frame) of the pair at ``min_distance``, the points zero when no
-    pair is within the influence distance. Angles that are not finite stop
-    the arm.
+    pair is within the influence distance. ``state`` (7) [mode, then
+    (pair, d) of up to STATE_PAIRS pairs the guard holds, nearest first]:
+    mode PASSES, HOLDS, RECOVERS or a STOPPED_* reason (MODE_WORDS), pair
+    an index into checked_pairs() (−1: none), d in mm. Angles that are not
+    finite stop the arm.
     """
 
     def __init__(self, plant, scene_graph, jinv, *,
@@ -167,6 +213,10 @@ class CollisionGuard(LeafSystem):
         self.DeclareVectorOutputPort(
             "shown_pair", 7, self._calc_shown_pair,
             prerequisites_of_calc=ticket)
+        self.DeclareVectorOutputPort(
+            "state", 1 + 2 * STATE_PAIRS, self._calc_state,
+            prerequisites_of_calc=ticket)
+        self._solver = ClarabelSolver()
 
     def safety_distance(self) -> float:
         return self._safety
@@ -184,6 +234,15 @@ class CollisionGuard(LeafSystem):
             return None
         return self._pair_bodies[int(guarded.witness[guarded.nearest, 0])]
 
+    def pair_labels(self) -> list[tuple[str, str]]:
+        """The names holding_pairs gives each checked pair, in the
+        kernel's order (the indices ``state`` reports)."""
+        return list(self._pair_labels)
+
+    def mode(self, context) -> int:
+        """PASSES, HOLDS, RECOVERS or a STOPPED_* reason in ``context``."""
+        return self._eval(context).mode
+
     def holding_pairs(self, context) -> list[tuple[str, str, float]]:
         """The pairs whose dampers hold the arm back (or stopped it) in
         ``context``, as (name, name, distance in mm), nearest first; a
@@ -193,6 +252,24 @@ class CollisionGuard(LeafSystem):
         return [(*self._pair_labels[int(pair)], float(d))
                 for pair, d in sorted(rows[:, :2].tolist(),
                                       key=lambda row: row[1])]
+
+    def pairs_within_safety(self, th) -> list[tuple[str, str, float]]:
+        """The checked pairs closer than the safety distance at the angles
+        ``th`` (rad), as (name, name, distance in mm; below 0: inside),
+        nearest first; names as holding_pairs'."""
+        th = np.asarray(th, dtype=float)
+        if th.shape != (NUM_JOINTS,) or not np.all(np.isfinite(th)):
+            raise ValueError(f"guard: the angles must be {NUM_JOINTS} finite "
+                             f"values, got {th}")
+        witness = np.empty(self._witness_shape)
+        count, _, _, _ = _kernels.clearance_rows(
+            self._chain, th, self._shapes, self._pairs, self._influence,
+            self._safety, self._rate, np.zeros(NUM_JOINTS),
+            np.empty(self._rows_shape), witness)
+        close = [(int(pair), d) for pair, d in witness[:count, :2].tolist()
+                 if d < self._safety]
+        return [(*self._pair_labels[pair], d)
+                for pair, d in sorted(close, key=lambda row: row[1])]
 
     def _eval(self, context) -> _Guarded:
         return self.get_cache_entry(self._guard_index).Eval(context).guarded
@@ -226,6 +303,16 @@ class CollisionGuard(LeafSystem):
         nearest = rows[np.argmin(rows[:, 1])]
         output.SetFromVector(np.r_[nearest[1], nearest[2:]])
 
+    def _calc_state(self, context, output):
+        guarded = self._eval(context)
+        state = np.full(1 + 2 * STATE_PAIRS, -1.0)
+        state[0] = guarded.mode
+        state[2::2] = 0.0
+        rows = guarded.witness[list(guarded.holding)]
+        rows = rows[np.argsort(rows[:, 1], kind="stable")][:STATE_PAIRS]
+        state[1:1 + 2 * len(rows)] = rows[:, :2].ravel()
+        output.SetFromVector(state)
+
     def _calc_guard(self, context, abstract_value):
         # Kept in the cache: arrays of its own.
         abstract_value.get_mutable_value().guarded = self._guarded(
@@ -241,7 +328,7 @@ class CollisionGuard(LeafSystem):
             self._safety, self._rate, vel, rows, witness)
         if count < 0:  # angles not finite: stop
             return _Guarded(np.zeros(NUM_JOINTS), min_distance, -1, witness,
-                            -1)
+                            -1, mode=STOPPED_NOT_FINITE)
         if not violated:
             return _Guarded(vel, min_distance, 0, witness, nearest)
         rows = rows[:count]
@@ -249,8 +336,13 @@ class CollisionGuard(LeafSystem):
         # axis above a table) constrains nothing.
         movable = np.flatnonzero(np.abs(rows[:, 1:]).max(axis=1) > _IMMOVABLE)
         rows = rows[movable]
-        active = rows[:, 1:] @ vel < rows[:, 0] - _TOLERANCE
+        pushable = _pushable(rows)
+        rows[(rows[:, 0] > 0) & ~pushable, 0] = 0.0
         sequence = self._y_jacob.Eval(context)
+        if np.any(pushable & (rows[:, 0] > RECOVERY_DEPTH_MM * self._rate)):
+            return self._recovered(rows, movable, vel, th, witness,
+                                   min_distance, nearest)
+        active = rows[:, 1:] @ vel < rows[:, 0] - _TOLERANCE
         while active.sum() <= MAX_ACTIVE_CONSTRAINTS:
             qdot = self._jinv.solve_constrained(sequence, th, rows[active])
             violated = ~active & (rows[:, 1:] @ qdot
@@ -260,12 +352,75 @@ class CollisionGuard(LeafSystem):
                 # links) are met only approximately by the damped solve:
                 # what still approaches too fast is slowed down whole.
                 scale = _within_dampers(rows, qdot)
-                return _Guarded(scale * qdot, min_distance,
-                                int(active.sum()) if scale > 0 else -1,
-                                witness, nearest, movable[active])
+                if scale > 0:
+                    return _Guarded(scale * qdot, min_distance,
+                                    int(active.sum()), witness, nearest,
+                                    movable[active])
+                break
             active |= violated
-        return _Guarded(np.zeros(NUM_JOINTS), min_distance, -1, witness,
-                        nearest, movable[active])
+        return self._recovered(rows, movable, vel, th, witness,
+                               min_distance, nearest)
+
+    def _recovered(self, rows, movable, vel, th, witness, min_distance,
+                   nearest) -> _Guarded:
+        """The recovery's solve (see the class): ``rows`` the movable
+        pairs' dampers [bound, row], ``movable`` their witness rows,
+        ``vel`` jinv's velocities."""
+        # (A pair the joints cannot push out has its bound at 0 here.)
+        inside = rows[:, 0] > 0
+        R, push = rows[inside, 1:], rows[inside, 0]
+        n = NUM_JOINTS
+        hessian = 2.0 * (np.eye(n) + _PUSH_WEIGHT * R.T @ R)
+        gradient = -2.0 * (vel + _PUSH_WEIGHT * R.T @ push)
+        lower = np.where(inside, 0.0, rows[:, 0])
+        low, high = self._jinv.joint_velocity_bounds(th)
+        program = MathematicalProgram()
+        qdot = program.NewContinuousVariables(n, "qdot")
+        program.AddQuadraticCost(hessian, gradient, qdot, is_convex=True)
+        # (Clarabel wants a finite upper bound: the fastest the joints
+        # could open each gap, never reached.)
+        fastest = np.abs(rows[:, 1:]) @ np.maximum(-low, high) + 1.0
+        program.AddLinearConstraint(rows[:, 1:], lower, fastest, qdot)
+        program.AddBoundingBoxConstraint(low, high, qdot)
+        result = self._solver.Solve(program)
+        if not result.is_success():
+            return _Guarded(np.zeros(n), min_distance, -1, witness, nearest,
+                            movable, mode=STOPPED_SOLVER)
+        solution = np.clip(result.GetSolution(qdot), low, high)
+        rate = rows[:, 1:] @ solution
+        if np.any(rate < lower - _SOLVER_TOLERANCE):
+            return _Guarded(np.zeros(n), min_distance, -1, witness, nearest,
+                            movable, mode=STOPPED_SOLVER)
+        tight = inside | (rate < lower + 1e-3 * np.maximum(1.0, -lower))
+        if not np.any(np.abs(solution) > 1e-9):
+            return _Guarded(np.zeros(n), min_distance, -1, witness, nearest,
+                            movable[tight], mode=STOPPED_NO_MOTION)
+        return _Guarded(solution, min_distance, int(tight.sum()), witness,
+                        nearest, movable[tight],
+                        mode=RECOVERS if inside.any() else HOLDS)
+
+
+def _pushable(rows) -> np.ndarray:
+    """Which damper rows are of pairs under the safety distance that the
+    joints can push out (RECOVERABLE_MM_PER_RAD)."""
+    return (rows[:, 0] > 0) & (np.linalg.norm(rows[:, 1:], axis=1)
+                               >= RECOVERABLE_MM_PER_RAD)
+
+
+def PairWords(a, b, distance) -> str:
+    """A pair's clearance in words, an arm body first: "link4 is 31.0 mm
+    inside obstacle 'ball'", "link5 and tool overlap by 3.0 mm", "link3 is
+    12.0 mm from link6"."""
+    if a.startswith("obstacle/"):
+        a, b = b, a
+    obstacle = b.startswith("obstacle/")
+    if obstacle:
+        b = f"obstacle '{b.split('/', 1)[1]}'"
+    if distance >= 0:
+        return f"{a} is {distance:.1f} mm from {b}"
+    if obstacle:
+        return f"{a} is {-distance:.1f} mm inside {b}"
+    return f"{a} and {b} overlap by {-distance:.1f} mm"
 
 
 def _within_dampers(rows, qdot) -> float:

@@ -247,6 +247,22 @@ class JacobianInverse(LeafSystem):
             self._position_limits, self._limit_time_constant)
         return qdot
 
+    def joint_velocity_bounds(self, th=None) -> tuple[np.ndarray, np.ndarray]:
+        """The lowest and highest speed (rad/s) each joint may have: its
+        speed limit, and with position limits no faster toward a limit
+        than closes the distance left in the limit time constant (never a
+        push away from a start beyond it)."""
+        high = self._velocity_limits.copy()
+        low = -high
+        th = self._checked_angles(th)
+        if self._position_limits is not None:
+            tau = self._limit_time_constant
+            high = np.minimum(high, np.maximum(
+                (self._position_limits - th) / tau, 0.0))
+            low = np.maximum(low, np.minimum(
+                (-self._position_limits - th) / tau, 0.0))
+        return low, high
+
     def diagnostics(self, sequence, th=None) -> np.ndarray:
         """The ``diagnostics`` vector for one flat sequence."""
         out = np.empty(self._n + 6)
