@@ -1,8 +1,8 @@
 # Gamepad teleoperation: a pad in the Meshcat page drives the hand in move's
-# place (README: Teleoperation, the mapping). Press a button on the pad with
-# the page in front first; hold the left bumper (the dead-man button) to
-# move; B stops and holds; BACK switches between the world and the tool
-# frame. jinv keeps to the joint limits and the posture task (strict
+# place (docs/meshcat.md, Teleoperation: the mapping). Press a button on
+# the pad with the page in front first; hold the left bumper (the dead-man
+# button) to move; B stops and holds; BACK switches between the world and
+# the tool frame. jinv keeps to the joint limits and the posture task (strict
 # priority) keeps the redundant joints near the start posture.
 time_step: 0.001
 duration: 600.0

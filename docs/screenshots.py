@@ -1,5 +1,6 @@
 #!/usr/bin/env python3
-"""The README's pictures of the three teleoperation pages, controls open.
+"""docs/meshcat.md's pictures of the three teleoperation pages, controls
+open.
 
 Runs diagrams/joint_teleop.yaml, diagrams/pose_teleop.yaml and
 diagrams/gamepad_teleop.yaml in this process with a Meshcat of its own,

@@ -151,10 +151,10 @@ class GamepadTeleop:
     left bumper held is the dead-man button (``deadman: false``: none), B
     stops and holds, BACK switches between the world and the tool frame
     (``frame``: the one to start in); sticks, triggers and the D-pad give
-    the twist (README: the mapping), with a radial ``deadzone``, up to
-    ``max_speed_mm_s`` and ``max_angular_speed`` (rad/s; null: frm_ctrl's
-    v_m and v_m / k_pr). One unchanged reading drives for at most
-    ``max_unchanged_s``."""
+    the twist (docs/meshcat.md, Teleoperation: the mapping), with a radial
+    ``deadzone``, up to ``max_speed_mm_s`` and ``max_angular_speed``
+    (rad/s; null: frm_ctrl's v_m and v_m / k_pr). One unchanged reading
+    drives for at most ``max_unchanged_s``."""
     frame: str = "world"
     deadzone: float = 0.1
     deadman: bool = True

@@ -1,6 +1,7 @@
 """What a diagram leaves behind once it is dropped: on Drake releases that
 free Python systems (the newest, 1.58), nothing of ours; on 1.51 pydrake
-itself keeps every Python system, and the bound is the README's for it."""
+itself keeps every Python system, and the bound is for the figure
+docs/components.md gives (Memory: 1.26 MB per default diagram)."""
 
 import gc
 import subprocess
