@@ -66,8 +66,11 @@ static int read_arguments(PyObject *const *args, Buffer *b, Task *task,
             return -1;
         }
         if (!(time_constant > 0.0)) {
+            /* (PyErr_Format has no %g: the value goes through %R.) */
+            PyObject *value = PyFloat_FromDouble(time_constant);
             PyErr_Format(PyExc_ValueError, "jinv_solve: limit_time_constant "
-                         "must be > 0, got %g", time_constant);
+                         "must be > 0, got %R", value);
+            Py_XDECREF(value);
             return -1;
         }
     }

@@ -3,8 +3,10 @@
  * plain minimum-norm solution by Cholesky); strict priority by solving the
  * secondary rows in the primary task's null space; joints that would
  * approach a position limit too fast held at their bound and the task solved
- * again without them; finally the speed limits, the secondary part yielding
- * first.
+ * again without them; finally the speed limits: saturation in the null space
+ * where the primary task is solved exactly (joints held at their limits, the
+ * task scaled only by what no joint can take), else the whole vector scaled,
+ * the secondary part yielding first.
  *
  * Tested by tests/test_kernels.py (test_jinv_solve_matches_numpy_svd against
  * numpy's SVD over sizes, ranks and priorities,
@@ -12,8 +14,10 @@
  * test_jinv_solve_nonfinite_table_gives_zero_and_a_fault,
  * test_jacobian_inverse_uses_the_strict_kernel_path), tests/test_priority.py
  * (the diagnostics against an independent SVD, strict priority and its speed
- * limits), tests/test_joint_limits.py (holding joints at their limits) and
- * tests/test_components.py (the test_jinv_* tests). */
+ * limits), tests/test_joint_limits.py (holding joints at their limits),
+ * tests/test_saturation.py (saturation in the null space against the
+ * largest task scale a linear program finds) and tests/test_components.py
+ * (the test_jinv_* tests). */
 
 #include "solve.h"
 
@@ -149,7 +153,13 @@ typedef struct {
     double max_damping_sq;
     double *scratch;  /* room for the Gram matrix, its eigenvectors and
                          three vectors, at n = the larger side */
+    int damped;       /* set by a solve that damped some direction */
+    int exact_primary;  /* the primary rows damped only where rank is lost */
 } Damping;
+
+/* 1 / σ² below which a primary solve with exact_primary damps (mm per rad):
+ * a direction the joints cannot move at all. */
+#define RANK_LOSS_INVERSE_SQ 1e6
 
 /* λ² for a direction of squared singular value σ²: λ_max² (1 − σ²/σ₀²)
  * below σ₀, none above. */
@@ -366,7 +376,7 @@ static void descending_spectrum(const Damping *d, double *w, int k,
  * squared singular values and dampings, descending, into sigma_sq and
  * damping (min(m, n) each, when not NULL); with basis, its columns (n × r,
  * r into *rank) an orthonormal basis of A's row space. */
-static void damped_solve(const Damping *d, Rows t, double *qdot,
+static void damped_solve(Damping *d, Rows t, double *qdot,
                          double *sigma_sq, double *damping, double *basis,
                          int *rank)
 {
@@ -389,7 +399,9 @@ static void damped_solve(const Damping *d, Rows t, double *qdot,
         for (int i = 0; i < k; ++i) {
             s += E[i * k + j] * y[i];
         }
-        coef[j] = s / (w[j] + damping_sq(d, w[j]));
+        double lambda_sq = damping_sq(d, w[j]);
+        coef[j] = s / (w[j] + lambda_sq);
+        d->damped |= lambda_sq > 0.0;
     }
     qdot_from_eigenbasis(t, E, k, coef, qdot);
     if (basis != NULL) {
@@ -500,18 +512,29 @@ static int solve_task(Damping *d, const double *table, const double *scale,
     if (spectrum != NULL) {
         memset(spectrum, 0, sizeof(double) * 2 * n);
     }
+    d->damped = 0;
     if (first.rows == 0) {
         return 0;
     }
     int rank = 0;
+    double inverse_threshold_sq = d->inverse_threshold_sq;
+    if (d->exact_primary) {
+        d->inverse_threshold_sq = RANK_LOSS_INVERSE_SQ;
+    }
     damped_solve(d, first, qdot, spectrum, spectrum ? spectrum + n : NULL,
                  rest.rows > 0 ? basis : NULL, &rank);
+    d->inverse_threshold_sq = inverse_threshold_sq;
+    /* Whether the primary task is solved exactly: no direction damped and
+     * no more rows than joints. */
+    d->damped |= first.rows > n;
     memcpy(qdot_primary, qdot, sizeof(double) * n);
     if (rest.rows > 0) {
+        int primary_damped = d->damped;
         project_secondary_rows(secondary, rest.rows, n, qdot, basis, rank,
                                residual);
         damped_solve(d, rest, z, NULL, NULL, NULL, NULL);
         add_in_null_space(z, basis, rank, n, residual, qdot);
+        d->damped = primary_damped;
     }
     return first.rows < n ? first.rows : n;
 }
@@ -633,15 +656,20 @@ static int furthest_past_bound(const Task *task, const double *qdot,
     return worst;
 }
 
-/* The task's table with the held joints' columns taken out and what they
- * do at their held speeds moved to the right-hand side. */
-static void without_held_joints(const Task *task, const double *held,
+/* The table (task->rows × (n+1)) with the primary rows' targets times
+ * primary_scale, the held joints' columns taken out and what they do at
+ * their held speeds moved to the right-hand side. */
+static void without_held_joints(const Task *task, const double *table,
+                                double primary_scale, const double *held,
                                 const double *held_speed, double *reduced)
 {
     int n = task->n;
-    memcpy(reduced, task->table, sizeof(double) * task->rows * (n + 1));
+    memcpy(reduced, table, sizeof(double) * task->rows * (n + 1));
     for (int r = 0; r < task->rows; ++r) {
         double *row = reduced + (size_t)r * (n + 1);
+        if (r < task->primary_rows) {
+            row[0] *= primary_scale;
+        }
         for (int c = 0; c < n; ++c) {
             if (held[c] != 0.0) {
                 row[0] -= row[1 + c] * held_speed[c];
@@ -658,6 +686,10 @@ typedef struct {
     double *held, *held_speed;       /* per joint: held (1) and at what */
     double *bound_low, *bound_high;  /* the position-limit speed bounds */
     double *qdot_primary;  /* the primary task's part of q̇ */
+    double *primary_table; /* the table with only its primary rows */
+    double *compensation;  /* q̇ of the held joints' motion alone */
+    double *best_held, *best_speed;  /* the best scale's held joints */
+    double *low, *high;    /* each joint's bounds: speed and position */
 } Workspace;
 
 /* solve_task's work: two tables, the basis, three vectors and the scratch,
@@ -671,9 +703,9 @@ static size_t solve_task_work_size(int rows, int n)
 
 size_t task_work_size(int rows, int n)
 {
-    /* solve_task's, then the reduced table and five vectors. */
-    return solve_task_work_size(rows, n) + (size_t)rows * (n + 1) +
-           5 * (size_t)n;
+    /* solve_task's, then two tables and eleven vectors. */
+    return solve_task_work_size(rows, n) + 2 * (size_t)rows * (n + 1) +
+           11 * (size_t)n;
 }
 
 static Workspace carve(double *work, int rows, int n)
@@ -686,6 +718,12 @@ static Workspace carve(double *work, int rows, int n)
     w.bound_low = w.held_speed + n;
     w.bound_high = w.bound_low + n;
     w.qdot_primary = w.bound_high + n;
+    w.primary_table = w.qdot_primary + n;
+    w.compensation = w.primary_table + (size_t)rows * (n + 1);
+    w.best_held = w.compensation + n;
+    w.best_speed = w.best_held + n;
+    w.low = w.best_speed + n;
+    w.high = w.low + n;
     return w;
 }
 
@@ -712,7 +750,8 @@ static int hold_at_position_limits(const Task *task, Damping *d,
         w->held_speed[worst] = qdot[worst] > w->bound_high[worst]
             ? w->bound_high[worst] : w->bound_low[worst];
         ++*clamped;
-        without_held_joints(task, w->held, w->held_speed, w->reduced);
+        without_held_joints(task, task->table, 1.0, w->held, w->held_speed,
+                            w->reduced);
         count = solve_task(d, w->reduced, task->row_scale, task->rows, n,
                            task->primary_rows, qdot, w->qdot_primary,
                            spectrum, w->solve);
@@ -726,21 +765,212 @@ static int hold_at_position_limits(const Task *task, Damping *d,
 }
 
 /* ------------------------------------------------------------------------ */
+/* Saturation in the null space (Flacco, De Luca, Khatib, "Control of        */
+/* redundant robots under hard joint constraints: saturation in the null     */
+/* space", IEEE T-RO 2015): a joint the task drives past its bound is held   */
+/* there and the task solved again with the others, before any scaling.     */
+
+/* Each joint's bounds: its speed limit, within the position-limit bounds
+ * when there are joint limits. */
+static void joint_bounds(const Task *task, const Workspace *w)
+{
+    for (int c = 0; c < task->n; ++c) {
+        const double *lows = task->th ? w->bound_low : NULL;
+        const double *highs = task->th ? w->bound_high : NULL;
+        w->low[c] = joint_bound(task->inverse_limits, lows, c, -1.0);
+        w->high[c] = joint_bound(task->inverse_limits, highs, c, 1.0);
+    }
+}
+
+/* True when every joint's speed is within its limit. */
+static int within_speed_limit_values(const Task *task, const double *qdot)
+{
+    for (int c = 0; c < task->n; ++c) {
+        if (fabs(qdot[c]) * task->inverse_limits[c] > 1.0) {
+            return 0;
+        }
+    }
+    return 1;
+}
+
+/* The largest s in [0, 1] with compensation + s (qdot − compensation)
+ * within every free joint's bounds (each joint allows an interval of s,
+ * which need not hold 0); *critical is the joint that sets it (-1: s = 1).
+ * Returns -1 when no s in [0, 1] is within them all. */
+static double largest_task_scale(const Task *task, const Workspace *w,
+                                 const double *qdot, int *critical)
+{
+    double lowest = 0.0, highest = 1.0;
+    *critical = -1;
+    for (int c = 0; c < task->n; ++c) {
+        if (w->held[c] != 0.0) {
+            continue;
+        }
+        double q0 = w->compensation[c], dq = qdot[c] - q0;
+        double slack = 1e-12 * (1.0 + w->high[c] - w->low[c]);
+        double low = w->low[c] - slack, high = w->high[c] + slack;
+        if (dq == 0.0) {
+            if (q0 < low || q0 > high) {
+                return -1.0;
+            }
+            continue;
+        }
+        double to_low = (low - q0) / dq, to_high = (high - q0) / dq;
+        double enter = fmin(to_low, to_high), leave = fmax(to_low, to_high);
+        lowest = fmax(lowest, enter);
+        if (leave < highest) {
+            highest = leave;
+            *critical = c;
+        }
+    }
+    if (lowest > highest) {
+        *critical = -1;
+        return -1.0;
+    }
+    return highest;
+}
+
+/* Solves table (the primary rows scaled by primary_scale) with the held
+ * joints at their speeds into qdot (qdot_primary its primary part), the
+ * held joints' entries set to their speeds. */
+static void solve_holding(const Task *task, Damping *d, const Workspace *w,
+                          const double *table, double primary_scale,
+                          double *qdot)
+{
+    without_held_joints(task, table, primary_scale, w->held, w->held_speed,
+                        w->reduced);
+    solve_task(d, w->reduced, task->row_scale, task->rows, task->n,
+               task->primary_rows, qdot, w->qdot_primary, NULL, w->solve);
+    for (int c = 0; c < task->n; ++c) {
+        if (w->held[c] != 0.0) {
+            qdot[c] = w->qdot_primary[c] = w->held_speed[c];
+        }
+    }
+}
+
+/* The primary task alone (w->primary_table), saturation in the null space:
+ * from the joints already held (at a joint limit, their speeds brought
+ * within the bounds), round by round the joint that limits the task's
+ * scale most is held at its bound and the task solved again, while the
+ * solves stay exact (no damping, so the held joints' share is truly moved
+ * to the others). The first round that needs no scaling ends it; else the
+ * round of the largest scale is kept. Leaves that round's held joints in
+ * w->held (speeds in w->held_speed) and returns its scale. */
+static double saturate_primary(const Task *task, Damping *d,
+                               const Workspace *w, double *qdot)
+{
+    int n = task->n;
+    double best = -1.0;
+    for (int c = 0; c < n; ++c) {
+        if (w->held[c] != 0.0) {
+            w->held_speed[c] = fmin(fmax(w->held_speed[c], w->low[c]),
+                                    w->high[c]);
+        }
+    }
+    for (int round = 0; round <= n; ++round) {
+        solve_holding(task, d, w, w->primary_table, 0.0, w->compensation);
+        solve_holding(task, d, w, w->primary_table, 1.0, qdot);
+        if (d->damped) {
+            break;  /* too few joints left for the task */
+        }
+        int critical;
+        double scale = largest_task_scale(task, w, qdot, &critical);
+        if (scale > best) {
+            best = scale;
+            memcpy(w->best_held, w->held, sizeof(double) * n);
+            memcpy(w->best_speed, w->held_speed, sizeof(double) * n);
+        }
+        if (critical < 0) {
+            break;  /* the whole task (scale 1), or no scale at all */
+        }
+        w->held[critical] = 1.0;
+        w->held_speed[critical] = qdot[critical] > w->compensation[critical]
+            ? w->high[critical] : w->low[critical];
+    }
+    memcpy(w->held, w->best_held, sizeof(double) * n);
+    memcpy(w->held_speed, w->best_speed, sizeof(double) * n);
+    return best;
+}
+
+/* qdot_primary + alpha (qdot − qdot_primary) with the largest alpha in
+ * [0, 1] every joint's bounds allow: the secondary part yields. */
+static void yield_secondary(const Task *task, const Workspace *w,
+                            double *qdot)
+{
+    double alpha = 1.0;
+    for (int c = 0; c < task->n; ++c) {
+        double p = w->qdot_primary[c], secondary = qdot[c] - p;
+        if (secondary > 0.0 && p + secondary > w->high[c]) {
+            alpha = fmin(alpha, fmax(w->high[c] - p, 0.0) / secondary);
+        } else if (secondary < 0.0 && p + secondary < w->low[c]) {
+            alpha = fmin(alpha, fmin(w->low[c] - p, 0.0) / secondary);
+        }
+    }
+    for (int c = 0; c < task->n; ++c) {
+        double p = w->qdot_primary[c];
+        qdot[c] = fmin(fmax(p + alpha * (qdot[c] - p), w->low[c]),
+                       w->high[c]);
+    }
+}
+
+/* Saturation in the null space: the primary task's joints saturated (at
+ * the best scale), then the whole task solved with them held, the primary
+ * rows at that scale, the secondary part yielding to the bounds.
+ * *velocity_scale is the primary task's scale, *clamped the joints at a
+ * bound. */
+static void saturate_in_null_space(const Task *task, Damping *d,
+                                   const Workspace *w, double *qdot,
+                                   double *velocity_scale, int *clamped)
+{
+    int n = task->n;
+    size_t row = (size_t)(n + 1);
+    memcpy(w->primary_table, task->table,
+           sizeof(double) * task->primary_rows * row);
+    memset(w->primary_table + task->primary_rows * row, 0,
+           sizeof(double) * (task->rows - task->primary_rows) * row);
+    /* With joints held the reduced primary task is solved exactly unless
+     * it lost rank (Flacco's stopping rule), whatever its conditioning: its
+     * scale keeps it within the bounds. */
+    d->exact_primary = 1;
+    double scale = saturate_primary(task, d, w, qdot);
+    solve_holding(task, d, w, task->table, scale, qdot);
+    d->exact_primary = 0;
+    yield_secondary(task, w, qdot);
+    *velocity_scale = scale;
+    /* The joints at a bound: those held, and the one that set the scale. */
+    *clamped = 0;
+    for (int c = 0; c < n; ++c) {
+        *clamped += w->held[c] != 0.0 || fabs(qdot[c] - w->low[c]) <= 1e-12 ||
+                    fabs(qdot[c] - w->high[c]) <= 1e-12;
+    }
+}
+
+/* ------------------------------------------------------------------------ */
 /* The whole solve                                                           */
 
 int solve_jinv(const Task *task, double *work, double *qdot,
                double *spectrum, double *velocity_scale, int *clamped)
 {
-    Damping d = {task->inverse_threshold_sq, task->max_damping_sq, NULL};
+    Damping d = {task->inverse_threshold_sq, task->max_damping_sq, NULL, 0,
+                 0};
     Workspace w = carve(work, task->rows, task->n);
     int count = solve_task(&d, task->table, task->row_scale, task->rows,
                            task->n, task->primary_rows, qdot, w.qdot_primary,
                            spectrum, w.solve);
     *clamped = 0;
+    memset(w.held, 0, sizeof(double) * task->n);
     if (task->th != NULL) {
         position_limit_bounds(task, w.bound_low, w.bound_high);
         count = hold_at_position_limits(task, &d, &w, count, qdot, spectrum,
                                         clamped);
+    }
+    /* Too fast where the primary task is solved exactly: its joints are
+     * saturated at their speed limits first (the spectrum stays the last
+     * solve's); near a singularity (damped) it is scaled down whole. */
+    if (!d.damped && !within_speed_limit_values(task, qdot)) {
+        joint_bounds(task, &w);
+        saturate_in_null_space(task, &d, &w, qdot, velocity_scale, clamped);
+        return count;
     }
     *velocity_scale = within_speed_limits(
         qdot, w.qdot_primary, task->inverse_limits,

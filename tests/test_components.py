@@ -683,7 +683,10 @@ def test_jinv_random_full_rank_task():
                                    atol=1e-6 * np.linalg.norm(expected))
 
 
-def test_jinv_scales_the_whole_vector_to_the_velocity_limits(fk):
+def test_jinv_keeps_the_hand_direction_within_the_velocity_limits(fk):
+    # Saturation in the null space: joints held at their limits, the task
+    # scaled only by what no joint can take, its direction kept; never less
+    # than scaling the unsaturated solution whole.
     jinv = JacobianInverse()
     context = jinv.CreateDefaultContext()
     rng = np.random.default_rng(12)
@@ -695,12 +698,11 @@ def test_jinv_scales_the_whole_vector_to_the_velocity_limits(fk):
         qdot = jinv_eval(jinv, context, mixer_layout(b, J))
         assert np.all(np.abs(qdot) <= VELOCITY_LIMITS * (1 + 1e-12))
         assert np.max(np.abs(qdot) / VELOCITY_LIMITS) == pytest.approx(1.0)
-        # Direction kept: parallel to (and the same sense as) the solution.
-        cosine = qdot @ unscaled / (np.linalg.norm(qdot)
-                                    * np.linalg.norm(unscaled))
-        assert cosine == pytest.approx(1.0, abs=1e-9)
-        np.testing.assert_allclose(qdot, unscaled / ratio, rtol=1e-6,
-                                   atol=1e-9)
+        hand = J @ qdot
+        scale = hand @ b / (b @ b)
+        np.testing.assert_allclose(hand, scale * b,
+                                   atol=1e-9 * np.abs(b).max())
+        assert 1.0 / ratio - 1e-9 <= scale <= 1.0
 
 
 def test_jinv_bounded_at_the_singular_zero_posture(fk):

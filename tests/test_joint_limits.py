@@ -80,12 +80,15 @@ def test_near_a_limit_the_joint_is_held_and_the_others_take_over():
         assert np.all(np.abs(qdot) <= VELOCITY_LIMITS * (1 + 1e-12))
         # Joints at a bound are held there; the rest solve what is left of
         # the task, exactly as the damped solve of the reduced problem
-        # (when no speed limit scaled the whole vector afterwards).
+        # (when the task was not scaled down).
         held = np.isclose(qdot, high, rtol=0, atol=1e-12) | np.isclose(
             qdot, low, rtol=0, atol=1e-12)
-        reported = jinv.diagnostics(pack_sequence(b, J), q)[D["limit_held"]]
-        unscaled = np.max(np.abs(qdot) / VELOCITY_LIMITS) < 1 - 1e-9
-        if unscaled:  # (a speed-limit scaling moves held joints off a bound)
+        diagnostics = jinv.diagnostics(pack_sequence(b, J), q)
+        reported = diagnostics[D["limit_held"]]
+        # (A scaled task moves held joints off a bound.)
+        unscaled = (np.max(np.abs(qdot) / VELOCITY_LIMITS) < 1 - 1e-9
+                    and diagnostics[D["velocity_scale"]] == 1.0)
+        if unscaled:
             assert reported == np.count_nonzero(held)
         if held.any() and unscaled:
             held_cases += 1

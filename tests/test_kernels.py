@@ -52,25 +52,116 @@ def within_limits(primary, secondary, limits):
     return primary + low * secondary, scale
 
 
+def exact_solve(A, b):
+    """The minimum-norm solution, undamped, numpy's SVD: the reduced primary
+    task while saturating (damped only where σ < 1e-3, a direction lost)."""
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    damping = MAX_DAMPING ** 2 * np.maximum(0.0, 1.0 - s ** 2 / 1e-3 ** 2)
+    qdot = Vt.T @ (s / (s ** 2 + damping) * (U.T @ b))
+    keep = s ** 2 > 1e-12 * max(s.max() ** 2, 1.0)
+    return qdot, s, damping, Vt[keep]
+
+
+def strict_solve(primary, secondary, held, speed, solve=svd_damped_solve):
+    """q̇ for primary rows (by ``solve``) then secondary rows in their null
+    space, the held joints' columns out and their speeds on the right; the
+    primary part and the whole, and the primary's singular values and
+    dampings."""
+    free = ~held
+    qdot = np.where(held, speed, 0.0)
+    A, b = primary[:, 1:][:, free], primary[:, 0] - primary[:, 1:] @ qdot
+    qdot[free], sigma, damping, basis = solve(A, b)
+    whole = qdot.copy()
+    if len(secondary):
+        A2 = secondary[:, 1:][:, free]
+        residual = secondary[:, 0] - secondary[:, 1:] @ qdot
+        z, _, _, _ = svd_damped_solve(A2 - (A2 @ basis.T) @ basis, residual)
+        whole[free] += z - basis.T @ (basis @ z)
+    return qdot, whole, sigma, damping
+
+
+def largest_scale(q0, q1, held, limits):
+    """The largest s in [0, 1] with q0 + s (q1 − q0) within the limits on
+    the free joints, and the joint that sets it (None: s = 1); s −1 when
+    none."""
+    lowest, highest, critical = 0.0, 1.0, None
+    for c in np.flatnonzero(~held):
+        dq = q1[c] - q0[c]
+        if dq == 0.0:
+            if abs(q0[c]) > limits[c]:
+                return -1.0, None
+            continue
+        ends = sorted(((-limits[c] - q0[c]) / dq, (limits[c] - q0[c]) / dq))
+        lowest = max(lowest, ends[0])
+        if ends[1] < highest:
+            highest, critical = ends[1], c
+    return (highest, critical) if lowest <= highest else (-1.0, None)
+
+
+def saturated_in_null_space(primary, secondary, limits):
+    """Saturation in the null space (Flacco et al. 2015, algorithm 1 with
+    the task scaling): the joint that limits the primary task's scale most
+    held at its limit, the task solved again (exactly) with the others
+    while it keeps its rank; the best scale's held joints, the secondary
+    part then yielding (bisection). Returns q̇ and the primary's scale."""
+    n = primary.shape[1] - 1
+    held, speed = np.zeros(n, bool), np.zeros(n)
+    best = (-1.0, held.copy(), speed.copy())
+    alone = np.zeros((0, n + 1))
+    for _ in range(n + 1):
+        q1, _, _, damping = strict_solve(primary, alone, held, speed,
+                                         exact_solve)
+        unscaled = primary.copy()
+        unscaled[:, 0] = 0.0
+        q0, _, _, _ = strict_solve(unscaled, alone, held, speed, exact_solve)
+        if np.any(damping > 0) or len(damping) < len(primary):
+            break
+        scale, critical = largest_scale(q0, q1, held, limits)
+        if scale > best[0]:
+            best = (scale, held.copy(), speed.copy())
+        if critical is None:
+            break
+        held[critical] = True
+        speed[critical] = limits[critical] * (1 if q1[critical] > q0[critical]
+                                              else -1)
+    scale, held, speed = best
+    primary = primary.copy()
+    primary[:, 0] *= scale
+    part, whole, _, _ = strict_solve(primary, secondary, held, speed,
+                                     exact_solve)
+    low, high = 0.0, 1.0
+    for _ in range(80):
+        middle = 0.5 * (low + high)
+        if np.all(np.abs(part + middle * (whole - part)) <= limits):
+            low = middle
+        else:
+            high = middle
+    return part + low * (whole - part), scale
+
+
 def reference_jinv(table, row_scale, limits, primary_rows):
     """The documented jinv, written with numpy's SVD: weighted (all rows
-    primary) or strict (the rest solved in the primary null space, and
-    yielding first to the speed limits); returns q̇, the singular values and
-    the scale the primary part took."""
+    primary) or strict (the rest solved in the primary null space); within
+    the speed limits as it is, else saturation in the null space where the
+    primary task is solved exactly (no more rows than joints, nothing
+    damped), else the primary part scaled whole only when alone too fast
+    and the secondary part yielding first; returns q̇, the singular values
+    and the scale the primary part took."""
     scaled = table * row_scale[:, None]
     primary = scaled[:primary_rows][scaled[:primary_rows].any(axis=1)]
     secondary = scaled[primary_rows:][scaled[primary_rows:].any(axis=1)]
     n = table.shape[1] - 1
     if not len(primary):
         return np.zeros(n), np.zeros(0), 1.0
-    qdot, sigma, _, basis = svd_damped_solve(primary[:, 1:], primary[:, 0])
-    in_null_space = np.zeros(n)
-    if len(secondary):
-        A2 = secondary[:, 1:]
-        residual = secondary[:, 0] - A2 @ qdot
-        z, _, _, _ = svd_damped_solve(A2 - (A2 @ basis.T) @ basis, residual)
-        in_null_space = z - basis.T @ (basis @ z)
-    limited, scale = within_limits(qdot, in_null_space, limits)
+    none = np.zeros(n, bool)
+    qdot, whole, sigma, damping = strict_solve(primary, secondary, none,
+                                               np.zeros(n))
+    if np.all(np.abs(whole) <= limits):
+        return whole, sigma, 1.0
+    if not np.any(damping > 0) and len(primary) <= n:
+        limited, scale = saturated_in_null_space(primary, secondary, limits)
+        return limited, sigma, scale
+    limited, scale = within_limits(qdot, whole - qdot, limits)
     return limited, sigma, scale
 
 
@@ -478,3 +569,11 @@ def test_kernels_refuse_wrong_buffers_by_name():
         _kernels.clearance_rows(np.zeros(27), np.zeros(1), np.r_[capsule, box],
                                 np.array([0.0, 1.0]), 100.0, 20.0, 10.0,
                                 np.zeros(1), np.empty(2), np.empty(7))
+
+
+def test_jinv_solve_refuses_a_time_constant_not_above_zero():
+    qdot = np.empty(7)
+    with pytest.raises(ValueError, match="limit_time_constant must be > 0, "
+                                         "got -0.5"):
+        _kernels.jinv_solve(np.zeros(8), np.ones(1), np.ones(7), 1.0, 1.0, 1,
+                            qdot, None, np.zeros(7), np.ones(7), -0.5)

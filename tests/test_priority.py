@@ -92,6 +92,7 @@ def test_strict_priority_solves_the_hand_task_exactly():
                          pack_sequence(secondary, np.eye(7))]
         # Only postures away from singularity, requests within the limits.
         if any(jinv.diagnostics(seq)[D["velocity_scale"]] < 1.0
+               or jinv.diagnostics(seq)[D["limit_held"]] > 0
                or jinv.diagnostics(seq)[D["damping"]] > 0
                for seq in (alone_seq, both_seq)):
             continue

@@ -80,17 +80,25 @@ class JacobianInverse(LeafSystem):
     from w = σ₀ / length_scale (0.1 by default) it is solved exactly, below
     that it is damped like a near-singular direction. Rows that are all
     zero (weight 0, or an unconnected mixer input) change nothing.
-    The whole vector is then scaled down, its direction kept, until every
-    joint is within its velocity limit. A sequence holding NaN or inf gives
-    zero velocity.
+    When the solution drives a joint past its speed limit, jinv saturates
+    in the null space (Flacco, De Luca, Khatib, "Control of redundant
+    robots under hard joint constraints: saturation in the null space",
+    IEEE T-RO 2015): the joint that limits the task most is held at its
+    limit and the task solved again with the others, joint after joint
+    while the remaining joints keep the task's rank, and only what no
+    joint can take is scaled: the task (its direction kept) by the largest
+    scale the held set allows. Near a singularity (a damped solve) the
+    whole vector is scaled down instead, its direction kept. Within the
+    limits nothing of this runs: the solution is the unlimited one, to the
+    bit. A sequence holding NaN or inf gives zero velocity.
 
     ``priority="strict"`` solves the first ``primary_rows`` rows (the
     Cartesian task) as above, then the remaining rows (joint, posture,
     elbow tasks) by damped least squares within the null space of the
     primary rows, so a secondary task never changes the hand's velocity,
-    speed limits included: the secondary part yields to them first (the
-    largest share of it every joint allows), and the primary part is scaled
-    down, direction kept, only when it alone is too fast. The default
+    speed limits included: the primary task alone is saturated as above,
+    and the secondary part, solved with the same joints held, yields to the
+    limits first (the largest share of it every joint allows). The default
     ``"weighted"`` is the specification's weighted mixing.
 
     With ``position_limits`` (rad, per joint: the range ±limit) jinv knows
@@ -110,8 +118,8 @@ class JacobianInverse(LeafSystem):
     the singular values, the condition number, the manipulability, the
     damping at the smallest singular value, the velocity scale applied by
     the speed limits (to the primary part under strict priority), a fault
-    flag, and how many joints were held at a
-    limit bound. It is computed only when evaluated.
+    flag, and how many joints were held at a bound (a joint limit's, or
+    their speed limit when saturating). It is computed only when evaluated.
 
     The arithmetic is compiled (``pa10drake._kernels.jinv_solve``): the
     singular values come from the Jacobi eigen decomposition of the Gram
