@@ -67,6 +67,18 @@ def test_the_refusal_is_the_builders_error_too():
         MakeRmrcDiagram(scenario)
 
 
+def worst_shrink(state):
+    """The most any pair under the safety distance that ``state`` (the
+    guard's log, 7 × N) names in two steps running came closer in one."""
+    worst = 0.0
+    for before, after in zip(state.T[:-1], state.T[1:]):
+        now = dict(zip(after[1::2], after[2::2]))
+        for pair, distance in zip(before[1::2], before[2::2]):
+            if pair >= 0 and distance < SAFETY_MM and pair in now:
+                worst = max(worst, distance - now[pair])
+    return worst
+
+
 def recovery_figures(diagram, context):
     log = {name: diagram.GetSubsystemByName(f"log_{name}").FindLog(context)
            for name in ("min_distance", "active_constraints", "state",
@@ -75,30 +87,33 @@ def recovery_figures(diagram, context):
     distance = log["min_distance"].data()[0]
     recovered = np.argmax(distance >= SAFETY_MM - 1.0)
     assert distance[recovered] >= SAFETY_MM - 1.0, "never recovered"
-    inside = distance[:recovered + 1]
+    state = log["guard_state"].data()
     return dict(
         start=distance[0], recovered_s=t[recovered],
-        # While under the safety distance the clearance only grows.
-        worst_decrease=max(0.0, -np.diff(inside).min(initial=0.0)),
+        # While under the safety distance a pair's clearance only grows.
+        worst_shrink=worst_shrink(state),
         after=distance[recovered:].min(),
         stopped=int(np.sum(log["active_constraints"].data()[0] < 0)),
-        recovering=int(np.sum(log["guard_state"].data()[0] == RECOVERS)),
+        recovering=int(np.sum(state[0] == RECOVERS)),
         arrivals=int(np.sum(np.diff(log["state"].data()[0]) > 0.5)))
 
 
 def check_recovery(figures, name, lagging):
     print(f"\n  {name}: start {figures['start']:.1f} mm, at the safety "
           f"distance less 1 mm after {figures['recovered_s']:.3f} s "
-          f"(recovering {figures['recovering']} steps), clearance never "
-          f"shrinking by more than {figures['worst_decrease']:.2e} mm a "
-          f"step before it, smallest after it {figures['after']:.3f} mm, "
+          f"(recovering {figures['recovering']} steps), a pair under the "
+          f"safety distance never closer by more than "
+          f"{figures['worst_shrink']:.2e} mm in a step, smallest after it "
+          f"{figures['after']:.3f} mm, "
           f"{figures['arrivals']} arrivals, stopped {figures['stopped']}")
     assert figures["start"] < -29.0
     assert figures["recovered_s"] < 1.5
-    # An arm that lags its command (the dynamic arm, the real arm's
-    # servo) moves on a little after the command stops approaching.
-    assert figures["worst_decrease"] <= (0.05 if lagging else 1e-9)
-    assert figures["after"] >= SAFETY_MM - 1.0
+    # To first order: a 1 ms step of a turning link moves it off the
+    # tangent (µm); an arm that lags its command (the dynamic arm, the
+    # real arm's servo) moves on a little after the command stops
+    # approaching.
+    assert figures["worst_shrink"] <= (0.05 if lagging else 0.005)
+    assert figures["after"] >= SAFETY_MM - (1.5 if lagging else 1.0)
     assert figures["stopped"] == 0
     assert figures["arrivals"] >= 1  # then on toward the target
 
@@ -143,6 +158,7 @@ def test_the_summary_and_the_log_name_the_pairs(tmp_path):
     assert len(summary) == 1, result.stdout
     assert f": {MODE_WORDS[RECOVERS]}: link5 and obstacle/ball (closest " \
            f"-29.9 mm)" in summary[0]
+    assert summary[0].count("link5 and obstacle/ball") == 1  # two capsules
     assert "link6 and obstacle/ball" in summary[0]
     data = np.load(log)
     state = data["guard_state"]
@@ -194,3 +210,29 @@ def test_hw_with_the_driver_process_recovers_and_says_so(tmp_path):
     distance = data["min_distance"]
     assert distance[0] < -29.0 and distance[-1] >= SAFETY_MM - 1.0
     assert np.all(data["active_constraints"] >= 0)
+
+
+def test_a_pair_no_joint_can_push_out_is_held_and_named(tmp_path):
+    # A ball around the shoulder: link1 (turning only about its own axis)
+    # 37.5 mm inside it, link2 16.9 mm inside. link2 is pushed out, link1
+    # kept from coming closer, and the summary says which is which.
+    ball = ("{name: ball, shape: !Sphere {radius_mm: 32.458}, pose: "
+            "{xyz_mm: [465.728, 259.201, 392.332]}}")
+    log = tmp_path / "run.npz"
+    result = run("sim", "--no-meshcat", "--duration", "4", "--log", str(log),
+                 "--scenario-text",
+                 f"{{obstacles: [{TABLE}, {ball}], {ALLOWED}}}")
+    assert result.returncode == 0, result.stderr
+    summary = [line for line in result.stdout.splitlines()
+               if line.startswith("guard, ")]
+    assert len(summary) == 2, result.stdout
+    assert MODE_WORDS[RECOVERS] in summary[0]
+    assert "holds pairs under the safety distance that no joint can push " \
+           "out: link1 and obstacle/ball (closest -35.6 mm)" in summary[1]
+    data = np.load(log)
+    assert worst_shrink(data["guard_state"].T) <= 0.005
+    names = data["guard_pairs"]
+    final = dict(zip(names[data["guard_state"][-1, 1::2].astype(int)],
+                     data["guard_state"][-1, 2::2]))
+    assert final["link2 and obstacle/ball"] >= SAFETY_MM - 1.0
+    assert data["active_constraints"].min() >= 0

@@ -25,20 +25,25 @@ DEFAULT_DAMPER_TIME_CONSTANT = 0.2
 MAX_ACTIVE_CONSTRAINTS = 6
 _TOLERANCE = 1e-9  # mm/s, on a damper
 _IMMOVABLE = 1e-6  # mm/rad: a distance no joint changes
-# A pair deeper than this inside the safety distance (mm) is recovered by
-# the recovery's solve; shallower ones (a lagging arm's overshoot) by the
+# A pair deeper than this inside the safety distance (mm) goes to the
+# recovery's solve; shallower ones (a lagging arm's overshoot) to the
 # re-solve's push-out rows.
 RECOVERY_DEPTH_MM = 1.0
-# A pair whose distance changes less than this with every joint (mm/rad)
-# is not pushed out: a radian for a mm (a shoulder link turning about its
-# own axis inside an obstacle). It is kept from coming closer.
+# A pair whose distance no joint changes by this much per radian (mm/rad)
+# is not pushed out (that would take over a radian per mm: a shoulder link
+# turning about its own axis inside an obstacle); it is kept from coming
+# closer.
 RECOVERABLE_MM_PER_RAD = 1.0
-# The recovery's weight of the push-out rate ((rad/mm)²): a pair whose
-# distance changes by ρ mm per rad is pushed out at ρ²/(ρ² + 20²) of its
-# rate (99 % for an arm link's 200 mm/rad), the rest of the motion kept as
-# close to jinv's as the dampers allow.
-_PUSH_WEIGHT = 1.0 / 20.0 ** 2
-_SOLVER_TOLERANCE = 1e-6  # mm/s: the recovery's answer checked to this
+# The recovery's damping of its push-out ((mm/rad)², jinv's largest
+# damping squared): a pair whose distance changes by ρ mm per rad is pushed
+# out at ρ²/(ρ² + 20²) of its rate (99 % for an arm link's 200 mm/rad), by
+# the joints that move it most, not by full-speed turns of joints that
+# barely do.
+_PUSH_DAMPING = 20.0 ** 2
+_SOLVER_TOLERANCE = 1e-6  # mm/s: the recovery's answers checked to this
+# A damper counts as holding when its rate is within this share of its
+# bound (or of 1 mm/s).
+_HOLDING_SHARE = 1e-3
 
 # The guard's ``state`` modes (the first value).
 PASSES, HOLDS, RECOVERS = 0, 1, 2
@@ -61,9 +66,11 @@ _SPHERE, _CAPSULE, _BOX, _CYLINDER = range(4)
 
 class _Guarded:
     """One evaluation: the guarded velocities, the least distance (mm), the
-    re-solve's row count (see ``active``), and clearance_rows' witness rows
-    with the row of the least distance (-1: none), and the witness rows of
-    the dampers the re-solve kept (empty when ``vel`` passed)."""
+    constraint row count (see ``active``), clearance_rows' witness rows
+    with the row of the least distance (-1: none), the witness rows of the
+    dampers that hold (empty when ``vel`` passed), and the mode (PASSES,
+    HOLDS, RECOVERS or a STOPPED_* reason; by default PASSES or HOLDS as
+    ``active`` says)."""
 
     __slots__ = ("vel", "min_distance", "active", "witness", "nearest",
                  "holding", "mode")
@@ -77,8 +84,7 @@ class _Guarded:
         self.nearest = nearest
         self.holding = holding
         self.mode = mode if mode is not None else (
-            PASSES if active == 0 else HOLDS if active > 0
-            else STOPPED_NO_MOTION)
+            PASSES if active == 0 else HOLDS)
 
 
 class _GuardValue:
@@ -245,13 +251,16 @@ class CollisionGuard(LeafSystem):
 
     def holding_pairs(self, context) -> list[tuple[str, str, float]]:
         """The pairs whose dampers hold the arm back (or stopped it) in
-        ``context``, as (name, name, distance in mm), nearest first; a
-        body's name, an obstacle's geometry name ("obstacle/table")."""
+        ``context``, as (name, name, distance in mm), nearest first, each
+        pair of names once (a link of two capsules: the nearer); a body's
+        name, an obstacle's geometry name ("obstacle/table")."""
         guarded = self._eval(context)
-        rows = guarded.witness[list(guarded.holding)]
-        return [(*self._pair_labels[int(pair)], float(d))
-                for pair, d in sorted(rows[:, :2].tolist(),
-                                      key=lambda row: row[1])]
+        nearest = {}  # a body's shapes are one pair of names
+        for pair, d in guarded.witness[list(guarded.holding)][:, :2].tolist():
+            labels = self._pair_labels[int(pair)]
+            nearest[labels] = min(d, nearest.get(labels, np.inf))
+        return [(*labels, d) for labels, d in sorted(
+            nearest.items(), key=lambda item: item[1])]
 
     def pairs_within_safety(self, th) -> list[tuple[str, str, float]]:
         """The checked pairs closer than the safety distance at the angles
@@ -368,36 +377,57 @@ class CollisionGuard(LeafSystem):
         ``vel`` jinv's velocities."""
         # (A pair the joints cannot push out has its bound at 0 here.)
         inside = rows[:, 0] > 0
-        R, push = rows[inside, 1:], rows[inside, 0]
-        n = NUM_JOINTS
-        hessian = 2.0 * (np.eye(n) + _PUSH_WEIGHT * R.T @ R)
-        gradient = -2.0 * (vel + _PUSH_WEIGHT * R.T @ push)
         lower = np.where(inside, 0.0, rows[:, 0])
         low, high = self._jinv.joint_velocity_bounds(th)
-        program = MathematicalProgram()
-        qdot = program.NewContinuousVariables(n, "qdot")
-        program.AddQuadraticCost(hessian, gradient, qdot, is_convex=True)
-        # (Clarabel wants a finite upper bound: the fastest the joints
-        # could open each gap, never reached.)
-        fastest = np.abs(rows[:, 1:]) @ np.maximum(-low, high) + 1.0
-        program.AddLinearConstraint(rows[:, 1:], lower, fastest, qdot)
-        program.AddBoundingBoxConstraint(low, high, qdot)
-        result = self._solver.Solve(program)
-        if not result.is_success():
+        R, push = rows[inside, 1:], rows[inside, 0]
+        n = NUM_JOINTS
+        # First the push-out the dampers and bounds allow, then the motion
+        # nearest jinv's that keeps at least that push-out.
+        pushing = self._solve(np.eye(n) * _PUSH_DAMPING + R.T @ R,
+                              -R.T @ push, rows[:, 1:], lower, low, high)
+        if pushing is not None and inside.any():
+            rate = R @ pushing
+            rows_out = np.r_[rows[:, 1:], R]
+            lower_out = np.r_[lower, rate - _SOLVER_TOLERANCE * (
+                1.0 + np.abs(rate))]
+        else:
+            rows_out, lower_out = rows[:, 1:], lower
+        solution = None if pushing is None else self._solve(
+            np.eye(n), -vel, rows_out, lower_out, low, high)
+        if solution is None:
             return _Guarded(np.zeros(n), min_distance, -1, witness, nearest,
                             movable, mode=STOPPED_SOLVER)
-        solution = np.clip(result.GetSolution(qdot), low, high)
         rate = rows[:, 1:] @ solution
-        if np.any(rate < lower - _SOLVER_TOLERANCE):
-            return _Guarded(np.zeros(n), min_distance, -1, witness, nearest,
-                            movable, mode=STOPPED_SOLVER)
-        tight = inside | (rate < lower + 1e-3 * np.maximum(1.0, -lower))
+        tight = inside | (rate < lower + _HOLDING_SHARE * np.maximum(
+            1.0, -lower))
         if not np.any(np.abs(solution) > 1e-9):
             return _Guarded(np.zeros(n), min_distance, -1, witness, nearest,
                             movable[tight], mode=STOPPED_NO_MOTION)
         return _Guarded(solution, min_distance, int(tight.sum()), witness,
                         nearest, movable[tight],
                         mode=RECOVERS if inside.any() else HOLDS)
+
+    def _solve(self, hessian, gradient, rows, lower, low, high):
+        """argmin ½ q̇ᵀ H q̇ + gᵀ q̇ with rows q̇ ≥ lower and low ≤ q̇ ≤ high
+        (Clarabel), checked to _SOLVER_TOLERANCE; None when it fails."""
+        program = MathematicalProgram()
+        qdot = program.NewContinuousVariables(NUM_JOINTS, "qdot")
+        program.AddQuadraticCost(2.0 * hessian, 2.0 * gradient, qdot,
+                                 is_convex=True)
+        # (Clarabel wants a finite upper bound: the fastest the joints
+        # could open each gap, never reached.)
+        fastest = np.abs(rows) @ np.maximum(-low, high) + 1.0
+        program.AddLinearConstraint(rows, lower, np.maximum(fastest, lower),
+                                    qdot)
+        program.AddBoundingBoxConstraint(low, high, qdot)
+        result = self._solver.Solve(program)
+        if not result.is_success():
+            return None
+        solution = np.clip(result.GetSolution(qdot), low, high)
+        if np.any(rows @ solution < lower - _SOLVER_TOLERANCE * (
+                1.0 + np.abs(lower))):
+            return None
+        return solution
 
 
 def _pushable(rows) -> np.ndarray:
