@@ -42,12 +42,13 @@ test: $(STAMP)
 	exit $$rc
 
 # Per-step cost beside Drake's differential IK, where it goes, scaling,
-# hardware real time.
+# saturation in the null space, hardware real time.
 bench: $(STAMP)
 	$(PY) benchmarks/step_cost.py
 	$(PY) benchmarks/force_step_cost.py
 	$(PY) benchmarks/callbacks.py
 	$(PY) benchmarks/scaling.py
+	$(PY) benchmarks/saturation.py
 	$(PY) benchmarks/hardware_realtime.py
 
 # 10,000 random closed-loop examples, ten processes of 1,000 with their own

@@ -9,8 +9,8 @@ it costs.
   velocities within the speed limits reach (a linear program, Clarabel);
 * cost: ns per jinv_solve call where nothing saturates (the unchanged
   path) and where joints saturate, best of alternating repeats; and µs per
-  1 ms step of the default tour (nothing saturates) beside the same tour
-  driven hard enough to saturate (frm_ctrl v_m 2000 mm/s, k_pr 50 mm).
+  1 ms step over the first 250 steps of the default tour (nothing
+  saturates) beside a far target at 3 m/s (saturating throughout).
 """
 
 import argparse
@@ -33,6 +33,10 @@ from pa10drake.station import MakeRmrcDiagram  # noqa: E402
 from pa10drake.systems import ForwardKinematics  # noqa: E402
 
 ROW_SCALE = np.r_[1.0, 1.0, 1.0, 200.0, 200.0, 200.0]
+# The default start, a target 0.9 m away at up to 3 m/s: jinv saturates for
+# the first quarter second (the default waypoints never ask that much).
+FAR_TARGET = ("{meshcat: false, frm_ctrl: {v_m: 3000}, target: {poses: "
+              "[{xyz_mm: [100, 900, 900], rpy_deg: [0, 0, 150]}]}}")
 THRESHOLD, MAX_DAMPING = 20.0, 20.0
 
 
@@ -96,8 +100,8 @@ def scales(count):
         whole_scaled += whole < 1.0
         gains.append(scale - whole)
     print(f"scale, {count} saturating cases: at the optimum (within 1e-6) "
-          f"{at_optimum}; the whole task reached {reached} (scaling the "
-          f"unsaturated solution whole: 0 of {whole_scaled}); scale gained "
+          f"{at_optimum}; the whole task (scale 1) reached in {reached} (scaling the "
+          f"unsaturated solution whole: in none, {whole_scaled} scaled); scale gained "
           f"over scaling whole: median {np.median(gains):.3f}, largest "
           f"{max(gains):.3f}")
 
@@ -126,15 +130,15 @@ def costs(repeats, steps):
           f"nothing saturating {min(times['free']):.0f}, saturating "
           f"{min(times['saturating']):.0f}")
     tour = MakeRmrcDiagram(LoadScenario(text="{meshcat: false}"))
-    hard = MakeRmrcDiagram(LoadScenario(
-        text="{meshcat: false, frm_ctrl: {v_m: 2000, k_pr: 50}}"))
+    hard = MakeRmrcDiagram(LoadScenario(text=FAR_TARGET))
     steps_us = {"tour": [], "hard": []}
     for _ in range(repeats):
         steps_us["tour"].append(per_step_us(tour, steps))
         steps_us["hard"].append(per_step_us(hard, steps))
     print(f"step, µs per 1 ms step (median of {repeats} alternating runs of "
-          f"{steps}): the default tour {np.median(steps_us['tour']):.1f}, "
-          f"driven to saturate (v_m 2000, k_pr 50) "
+          f"the first {steps}): the default tour (nothing saturates) "
+          f"{np.median(steps_us['tour']):.1f}, a far target at v_m 3000 "
+          f"mm/s (joints saturating from the first step) "
           f"{np.median(steps_us['hard']):.1f}")
 
 
@@ -145,8 +149,8 @@ def main():
                         help="saturating cases for the scale (default 100)")
     parser.add_argument("--runs", type=int, default=7,
                         help="alternating runs of each cost (default 7)")
-    parser.add_argument("--steps", type=int, default=2000,
-                        help="steps per diagram run (default 2000)")
+    parser.add_argument("--steps", type=int, default=250,
+                        help="steps per diagram run (default 250)")
     args = parser.parse_args()
     scales(args.cases)
     costs(args.runs, args.steps)

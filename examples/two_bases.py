@@ -26,7 +26,8 @@ def main():
     target = Pose(xyz_mm=[900.0, 450.0, 450.0], rpy_deg=[0.0, 0.0, 0.0])
     placements = {
         "base A": Pose(xyz_mm=[400.0, 200.0, 100.0], rpy_deg=[0.0, 0.0, 30.0]),
-        "base B": Pose(xyz_mm=[1300.0, 900.0, 0.0],
+        # Both bolted to the default table's top (z = 100 mm).
+        "base B": Pose(xyz_mm=[1300.0, 900.0, 100.0],
                        rpy_deg=[0.0, 0.0, -120.0]),
     }
     for name, base in placements.items():

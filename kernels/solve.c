@@ -157,8 +157,8 @@ typedef struct {
     int exact_primary;  /* the primary rows damped only where rank is lost */
 } Damping;
 
-/* 1 / σ² below which a primary solve with exact_primary damps (mm per rad):
- * a direction the joints cannot move at all. */
+/* 1 / σ² (σ = 0.001 mm per rad) below which a primary solve with
+ * exact_primary damps: a direction the joints cannot move at all. */
 #define RANK_LOSS_INVERSE_SQ 1e6
 
 /* λ² for a direction of squared singular value σ²: λ_max² (1 − σ²/σ₀²)
