@@ -87,8 +87,8 @@ static int read_arguments(PyObject *const *args, Buffer *b, Task *task,
  * table: rows × (n+1) of [b_i, A_i]; rows before primary_rows are the
  * primary task, the others are solved in its null space (primary_rows =
  * rows: one weighted task). spectrum_out (2n, or None) receives the
- * squared singular values then the squared dampings of the (last) primary
- * solve, descending, zero-padded; count is how many there are, or -1 on a
+ * squared singular values then the squared dampings of the last primary
+ * solve before saturating at the speed limits, descending, zero-padded; count is how many there are, or -1 on a
  * non-finite table or th (q̇ = 0).
  * With th (n angles, or None): a joint may approach its position limit
  * ±position_limits at most as fast as (distance left) / limit_time_constant;

@@ -157,9 +157,10 @@ typedef struct {
     int exact_primary;  /* the primary rows damped only where rank is lost */
 } Damping;
 
-/* 1 / σ² (σ = 0.001 mm per rad) below which a primary solve with
- * exact_primary damps: a direction the joints cannot move at all. */
-#define RANK_LOSS_INVERSE_SQ 1e6
+/* σ² below which, relative to the sum of the squared entries of the rows
+ * (the largest σ² at most), a primary solve with exact_primary damps: a
+ * direction the joints no longer move. */
+#define RANK_LOSS 1e-12
 
 /* λ² for a direction of squared singular value σ²: λ_max² (1 − σ²/σ₀²)
  * below σ₀, none above. */
@@ -519,7 +520,13 @@ static int solve_task(Damping *d, const double *table, const double *scale,
     int rank = 0;
     double inverse_threshold_sq = d->inverse_threshold_sq;
     if (d->exact_primary) {
-        d->inverse_threshold_sq = RANK_LOSS_INVERSE_SQ;
+        double size_sq = 0.0;
+        for (int i = 0; i < first.rows; ++i) {
+            for (int c = 0; c < n; ++c) {
+                size_sq += ROW_A(first, i)[c] * ROW_A(first, i)[c];
+            }
+        }
+        d->inverse_threshold_sq = 1.0 / fmax(RANK_LOSS * size_sq, 1e-300);
     }
     damped_solve(d, first, qdot, spectrum, spectrum ? spectrum + n : NULL,
                  rest.rows > 0 ? basis : NULL, &rank);
@@ -690,6 +697,7 @@ typedef struct {
     double *compensation;  /* q̇ of the held joints' motion alone */
     double *best_held, *best_speed;  /* the best scale's held joints */
     double *low, *high;    /* each joint's bounds: speed and position */
+    double *scaled_whole;  /* q̇ scaled whole, to fall back on */
 } Workspace;
 
 /* solve_task's work: two tables, the basis, three vectors and the scratch,
@@ -724,6 +732,7 @@ static Workspace carve(double *work, int rows, int n)
     w.best_speed = w.best_held + n;
     w.low = w.best_speed + n;
     w.high = w.low + n;
+    w.scaled_whole = w.high + n;
     return w;
 }
 
@@ -855,7 +864,9 @@ static void solve_holding(const Task *task, Damping *d, const Workspace *w,
  * solves stay exact (no damping, so the held joints' share is truly moved
  * to the others). The first round that needs no scaling ends it; else the
  * round of the largest scale is kept. Leaves that round's held joints in
- * w->held (speeds in w->held_speed) and returns its scale. */
+ * w->held (speeds in w->held_speed) and returns its scale, -1 when no
+ * round has one (joints held at a position limit that no scale of the
+ * task keeps within the others' bounds). */
 static double saturate_primary(const Task *task, Damping *d,
                                const Workspace *w, double *qdot)
 {
@@ -867,6 +878,8 @@ static double saturate_primary(const Task *task, Damping *d,
                                     w->high[c]);
         }
     }
+    memcpy(w->best_held, w->held, sizeof(double) * n);
+    memcpy(w->best_speed, w->held_speed, sizeof(double) * n);
     for (int round = 0; round <= n; ++round) {
         solve_holding(task, d, w, w->primary_table, 0.0, w->compensation);
         solve_holding(task, d, w, w->primary_table, 1.0, qdot);
@@ -915,13 +928,21 @@ static void yield_secondary(const Task *task, const Workspace *w,
 
 /* Saturation in the null space: the primary task's joints saturated (at
  * the best scale), then the whole task solved with them held, the primary
- * rows at that scale, the secondary part yielding to the bounds.
- * *velocity_scale is the primary task's scale, *clamped the joints at a
- * bound. */
+ * rows at that scale, the secondary part yielding to the bounds; where
+ * that scale is no larger than scaling the whole vector gives, the whole
+ * vector scaled instead. *velocity_scale is the primary task's scale,
+ * *clamped the joints at a bound. */
 static void saturate_in_null_space(const Task *task, Damping *d,
                                    const Workspace *w, double *qdot,
                                    double *velocity_scale, int *clamped)
 {
+    /* What scaling the whole vector gives: kept when saturating does no
+     * better (joints held at a position limit may leave it less room). */
+    memcpy(w->scaled_whole, qdot, sizeof(double) * task->n);
+    double whole = within_speed_limits(
+        w->scaled_whole, w->qdot_primary, task->inverse_limits,
+        task->th ? w->bound_low : NULL, task->th ? w->bound_high : NULL,
+        task->n);
     int n = task->n;
     size_t row = (size_t)(n + 1);
     memcpy(w->primary_table, task->table,
@@ -933,6 +954,12 @@ static void saturate_in_null_space(const Task *task, Damping *d,
      * scale keeps it within the bounds. */
     d->exact_primary = 1;
     double scale = saturate_primary(task, d, w, qdot);
+    if (scale <= whole) {
+        d->exact_primary = 0;
+        memcpy(qdot, w->scaled_whole, sizeof(double) * task->n);
+        *velocity_scale = whole;
+        return;  /* *clamped: the position-limit holds, as it was */
+    }
     solve_holding(task, d, w, task->table, scale, qdot);
     d->exact_primary = 0;
     yield_secondary(task, w, qdot);

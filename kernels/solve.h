@@ -25,11 +25,12 @@ typedef struct {
 size_t task_work_size(int rows, int n);
 
 /* q̇ (n) for the task, written into qdot; spectrum (2n, or NULL) receives
- * the squared singular values then the squared dampings of the (last)
- * primary solve, descending, zero-padded. Returns their count;
- * *velocity_scale is the scale the speed limits gave the primary part and
- * *clamped how many joints were held at a position-limit bound. The table
- * and th must be finite. */
+ * the squared singular values then the squared dampings of the last
+ * primary solve before saturating at the speed limits, descending,
+ * zero-padded. Returns their count; *velocity_scale is the scale the speed
+ * limits gave the primary part and *clamped how many joints were held at a
+ * bound (a position limit's, or when saturating any bound). The table and
+ * th must be finite. */
 int solve_jinv(const Task *task, double *work, double *qdot,
                double *spectrum, double *velocity_scale, int *clamped);
 

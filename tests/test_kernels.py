@@ -54,9 +54,11 @@ def within_limits(primary, secondary, limits):
 
 def exact_solve(A, b):
     """The minimum-norm solution, undamped, numpy's SVD: the reduced primary
-    task while saturating (damped only where σ < 1e-3, a direction lost)."""
+    task while saturating (damped only where σ² < 1e-12 of the sum of A's
+    squared entries: a direction lost)."""
     U, s, Vt = np.linalg.svd(A, full_matrices=False)
-    damping = MAX_DAMPING ** 2 * np.maximum(0.0, 1.0 - s ** 2 / 1e-3 ** 2)
+    lost = max(1e-12 * np.sum(A ** 2), 1e-300)  # σ², relative to A's size
+    damping = MAX_DAMPING ** 2 * np.maximum(0.0, 1.0 - s ** 2 / lost)
     qdot = Vt.T @ (s / (s ** 2 + damping) * (U.T @ b))
     keep = s ** 2 > 1e-12 * max(s.max() ** 2, 1.0)
     return qdot, s, damping, Vt[keep]
@@ -144,9 +146,9 @@ def reference_jinv(table, row_scale, limits, primary_rows):
     primary) or strict (the rest solved in the primary null space); within
     the speed limits as it is, else saturation in the null space where the
     primary task is solved exactly (no more rows than joints, nothing
-    damped), else the primary part scaled whole only when alone too fast
-    and the secondary part yielding first; returns q̇, the singular values
-    and the scale the primary part took."""
+    damped) when that scales the task less, else the primary part scaled
+    whole only when alone too fast and the secondary part yielding first;
+    returns q̇, the singular values and the scale the primary part took."""
     scaled = table * row_scale[:, None]
     primary = scaled[:primary_rows][scaled[:primary_rows].any(axis=1)]
     secondary = scaled[primary_rows:][scaled[primary_rows:].any(axis=1)]
@@ -158,11 +160,12 @@ def reference_jinv(table, row_scale, limits, primary_rows):
                                                np.zeros(n))
     if np.all(np.abs(whole) <= limits):
         return whole, sigma, 1.0
+    scaled, whole_scale = within_limits(qdot, whole - qdot, limits)
     if not np.any(damping > 0) and len(primary) <= n:
         limited, scale = saturated_in_null_space(primary, secondary, limits)
-        return limited, sigma, scale
-    limited, scale = within_limits(qdot, whole - qdot, limits)
-    return limited, sigma, scale
+        if scale > whole_scale:
+            return limited, sigma, scale
+    return scaled, sigma, whole_scale
 
 
 def random_table(rng, rows, n, zero_rows=0, rank=None):
@@ -577,3 +580,42 @@ def test_jinv_solve_refuses_a_time_constant_not_above_zero():
                                          "got -0.5"):
         _kernels.jinv_solve(np.zeros(8), np.ones(1), np.ones(7), 1.0, 1.0, 1,
                             qdot, None, np.zeros(7), np.ones(7), -0.5)
+
+
+def test_saturating_with_joints_held_at_a_position_limit_never_scales_less():
+    # Joints held at a position limit can leave no scale of the task within
+    # the others' speed limits: then the whole vector is scaled, as without
+    # saturation in the null space (here k = 0.2).
+    table = np.array([[-0.7, -2 / 3, 1.0, 0.0], [5.0, 0.0, 0.0, 1.0]])
+    qdot = np.empty(3)
+    scale, _, held = _kernels.jinv_solve(
+        table.ravel(), np.ones(2), np.ones(3), 4.0, 1.0, 2, qdot, None,
+        np.array([0.7, 1.999, 0.0]), np.array([1.0, 2.0, 10.0]), 1.0)
+    assert scale == pytest.approx(0.2)
+    np.testing.assert_allclose(qdot, [0.06, -0.1, 1.0], atol=1e-12)
+    # Random tasks with joints near their limits: never a smaller scale
+    # than scaling the whole vector.
+    rng = np.random.default_rng(21)
+    n, limits = 7, np.full(7, 1.0)
+    position_limits = np.full(7, 2.0)
+    checked = 0
+    for _ in range(400):
+        table = np.c_[rng.normal(size=6) * 30, rng.normal(size=(6, n)) * 10]
+        th = rng.uniform(-2.0, 2.0, n)
+        th[rng.integers(n)] = 1.999
+        saturated, unsaturated = np.empty(n), np.empty(n)
+        scale, _, _ = _kernels.jinv_solve(
+            table.ravel(), np.ones(6), 1.0 / limits, THRESHOLD ** -2,
+            MAX_DAMPING ** 2, 6, saturated, None, th, position_limits, 0.2)
+        # The same with the speed limits far away: what is then scaled.
+        _kernels.jinv_solve(
+            table.ravel(), np.ones(6), 1e-9 / limits, THRESHOLD ** -2,
+            MAX_DAMPING ** 2, 6, unsaturated, None, th, position_limits, 0.2)
+        ratio = np.max(np.abs(unsaturated) / limits)
+        if ratio <= 1.0:
+            continue
+        checked += 1
+        assert 1.0 / ratio - 1e-9 <= scale <= 1.0
+        assert np.all(np.abs(saturated) <= limits * (1 + 1e-12))
+        assert np.all(np.isfinite(saturated))
+    assert checked > 100

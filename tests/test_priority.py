@@ -124,7 +124,7 @@ def test_strict_priority_keeps_the_hand_velocity_under_the_speed_limits():
     # hand moves as it would without the secondary task, limits included.
     jinv = JacobianInverse(priority="strict")
     rng = np.random.default_rng(13)
-    cases = {"secondary scaled": 0, "primary scaled": 0, "free": 0}
+    cases = {"at a limit, hand unscaled": 0, "primary scaled": 0, "free": 0}
     for _ in range(200):
         q = rng.uniform(-1.5, 1.5, 7)
         J = dh_jacobian(q)
@@ -148,11 +148,12 @@ def test_strict_priority_keeps_the_hand_velocity_under_the_speed_limits():
         if jinv.diagnostics(both_seq)[D["velocity_scale"]] < 1.0:
             cases["primary scaled"] += 1
         elif at_a_limit:
-            cases["secondary scaled"] += 1
+            cases["at a limit, hand unscaled"] += 1
         else:
             cases["free"] += 1
     print(f"\n  strict priority under speed limits: {cases}")
-    assert cases["secondary scaled"] >= 10 and cases["primary scaled"] >= 10
+    assert (cases["at a limit, hand unscaled"] >= 10
+            and cases["primary scaled"] >= 10)
 
 
 def hand_and_posture_errors(posture_on):

@@ -54,6 +54,9 @@ def saturating_cases(count, seed):
         diagnostics = jinv.diagnostics(sequence)
         if diagnostics[D["damping"]] > 0:
             continue  # near a singularity: damped, scaled whole
+        free = np.linalg.pinv(J * ROW_SCALE[:, None]) @ (b * ROW_SCALE)
+        if np.max(np.abs(free) / VELOCITY_LIMITS) <= 1.0:
+            continue  # within the limits: nothing to saturate
         plain = jinv.solve(np.r_[sequence])
         yield J, b, sequence, jinv, plain, diagnostics
         count -= 1
@@ -114,22 +117,24 @@ def test_nothing_saturating_changes_no_bit():
     # Within the speed limits the solve is the one without any limits.
     rng = np.random.default_rng(7)
     compared = 0
-    for priority, rows in (("weighted", 13), ("strict", 13)):
-        jinv = JacobianInverse(priority=priority)
+    # Strict with a joint task; weighted with the hand's six rows alone
+    # (with joint rows, thirteen rows for seven joints, weighted mixing
+    # never saturates in the null space: it scales the whole vector).
+    for primary_rows, joint_weight in ((6, 0.3), (13, None)):
         for _ in range(200):
             q = rng.uniform(-1.5, 1.5, 7)
             J = jacobian(q)
             b = np.r_[rng.normal(size=3) * 100, rng.normal(size=3) * 0.3]
-            joint = rng.normal(size=7) * 0.2
-            sequence = np.r_[pack_sequence(b, J),
-                             pack_sequence(joint, np.eye(7) * 0.3)]
+            joint = (np.zeros(56) if joint_weight is None else pack_sequence(
+                rng.normal(size=7) * 0.2, np.eye(7) * joint_weight))
+            sequence = np.r_[pack_sequence(b, J), joint]
             limited, unlimited = np.empty(7), np.empty(7)
             for out, inverse_limits in ((limited, 1.0 / VELOCITY_LIMITS),
                                         (unlimited, np.zeros(7))):
                 _kernels.jinv_solve(
                     sequence, np.r_[ROW_SCALE, [200.0] * 7], inverse_limits,
-                    20.0 ** -2, 20.0 ** 2, 6 if priority == "strict" else 13,
-                    out, None, None, None, 0.2)
+                    20.0 ** -2, 20.0 ** 2, primary_rows, out, None, None,
+                    None, 0.2)
             if np.all(np.abs(unlimited) <= VELOCITY_LIMITS):
                 assert limited.tobytes() == unlimited.tobytes()
                 compared += 1

@@ -87,10 +87,12 @@ class JacobianInverse(LeafSystem):
     limit and the task solved again with the others, joint after joint
     while the remaining joints keep the task's rank, and only what no
     joint can take is scaled: the task (its direction kept) by the largest
-    scale the held set allows. Near a singularity (a damped solve) the
-    whole vector is scaled down instead, its direction kept. Within the
-    limits nothing of this runs: the solution is the unlimited one, to the
-    bit. A sequence holding NaN or inf gives zero velocity.
+    scale the held set allows, never by more than scaling the whole vector
+    would. Near a singularity (a damped solve), and under weighted mixing
+    with more active rows than joints, the whole vector is scaled down
+    instead, its direction kept. Within the limits nothing of this runs:
+    the solution is the unlimited one, to the bit. A sequence holding NaN
+    or inf gives zero velocity.
 
     ``priority="strict"`` solves the first ``primary_rows`` rows (the
     Cartesian task) as above, then the remaining rows (joint, posture,
