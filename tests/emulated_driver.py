@@ -12,13 +12,16 @@ the systems' event callbacks take the GIL themselves."""
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import LeafSystem
+from pydrake.lcm import DrakeLcm
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder, LeafSystem
 from pydrake.systems.lcm import LcmSubscriberSystem
 
 from pa10drake.driver.driver import (
     COMMAND_CHANNEL, STATUS_CHANNEL, DriverCore)
 from pa10drake.driver.emulator import EmulatedPa10
 from pa10drake.lcmtypes import lcmt_pa10_command
+from pa10drake.station import MakeRmrcDiagram
 
 
 def _identity(command):
@@ -80,3 +83,17 @@ def AddEmulatedDriver(builder, lcm, initial_positions, **kwargs):
     builder.Connect(subscriber.get_output_port(),
                     driver.GetInputPort("command"))
     return driver
+
+
+def HardwareWithEmulatedDriver(scenario):
+    """The scenario's hardware diagram (``MakeRmrcDiagram`` on memq://,
+    with its loggers) beside an emulated driver starting at the scenario's
+    angles, in one root diagram; returns (simulator, the hardware diagram,
+    the driver)."""
+    lcm = DrakeLcm("memq://")
+    diagram = MakeRmrcDiagram(scenario, lcm=lcm, log=True)
+    builder = DiagramBuilder()
+    builder.AddSystem(diagram)
+    # After pa10vel subscribed: memq:// delivers only to subscribers.
+    driver = AddEmulatedDriver(builder, lcm, scenario.initial_positions())
+    return Simulator(builder.Build()), diagram, driver

@@ -9,11 +9,9 @@ import pytest
 from hypothesis import HealthCheck, given, seed, settings, strategies as st
 
 from pydrake.geometry import Meshcat
-from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
 
-from emulated_driver import AddEmulatedDriver
+from emulated_driver import HardwareWithEmulatedDriver
 from pa10drake.scenario import (
     Box, DynamicArm, JointLimits, JointVelocities,
     KinematicArm, LoadScenario, Obstacle, Pose, Sphere)
@@ -152,12 +150,7 @@ def test_the_real_arm_stops_above_the_table_too():
     scenario = LoadScenario("diagrams/hardware.yaml")
     scenario.target.poses = [UNDER_THE_TABLE]
     scenario.meshcat = False
-    lcm = DrakeLcm("memq://")
-    diagram = MakeRmrcDiagram(scenario, lcm=lcm, log=True)
-    builder = DiagramBuilder()
-    builder.AddSystem(diagram)
-    AddEmulatedDriver(builder, lcm, scenario.initial_positions())
-    simulator = Simulator(builder.Build())
+    simulator, diagram, _ = HardwareWithEmulatedDriver(scenario)
     simulator.AdvanceTo(6.0)
     context = simulator.get_context()
     tool = diagram.GetSubsystemByName("log_frame").FindLog(context).data()[9:]

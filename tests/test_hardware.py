@@ -9,7 +9,7 @@ from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from emulated_driver import AddEmulatedDriver
+from emulated_driver import AddEmulatedDriver, HardwareWithEmulatedDriver
 from pa10drake.frames import frame_from_transform
 from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import VELOCITY_LIMITS
@@ -99,14 +99,8 @@ def test_stale_status_sends_zero():
 def test_hardware_diagram_reaches_a_waypoint_with_the_emulated_driver():
     scenario = LoadScenario("diagrams/hardware.yaml")
     scenario.target.poses = scenario.target.poses[:1]
-    lcm = DrakeLcm("memq://")
-    diagram = MakeRmrcDiagram(scenario, lcm=lcm, log=True)
-    # The emulated driver runs in its own diagram, stepped alongside.
-    builder = DiagramBuilder()
-    builder.AddSystem(diagram)
-    driver = AddEmulatedDriver(builder, lcm, scenario.initial_positions())
-    root = builder.Build()
-    simulator = Simulator(root)
+    # The emulated driver runs beside the hardware diagram, stepped with it.
+    simulator, diagram, driver = HardwareWithEmulatedDriver(scenario)
     simulator.AdvanceTo(8.0)
     context = simulator.get_context()  # loggers find their log from the root
     state = diagram.GetSubsystemByName("log_state").FindLog(context).data()[0]

@@ -8,11 +8,9 @@ import sys
 import numpy as np
 import pytest
 
-from pydrake.lcm import DrakeLcm
 from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
 
-from emulated_driver import AddEmulatedDriver
+from emulated_driver import HardwareWithEmulatedDriver
 from test_hardware_processes import _can_unshare, in_namespace, pa10drake
 from pa10drake.scenario import LoadScenario
 from pa10drake.station import MakeRmrcDiagram
@@ -137,12 +135,7 @@ def test_the_real_arm_recovers_from_where_it_is(name):
     scenario = LoadScenario("diagrams/hardware.yaml")
     scenario = LoadScenario(data=STARTS[name], defaults=scenario)
     scenario.meshcat = False
-    lcm = DrakeLcm("memq://")
-    diagram = MakeRmrcDiagram(scenario, lcm=lcm, log=True)
-    builder = DiagramBuilder()
-    builder.AddSystem(diagram)
-    AddEmulatedDriver(builder, lcm, scenario.initial_positions())
-    simulator = Simulator(builder.Build())
+    simulator, diagram, _ = HardwareWithEmulatedDriver(scenario)
     simulator.AdvanceTo(8.0)
     check_recovery(recovery_figures(diagram, simulator.get_context()),
                    f"{name}, emulated real arm", lagging=True)
