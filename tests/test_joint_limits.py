@@ -174,3 +174,24 @@ def test_diagnostics_of_another_joint_count():
                                sigma, rtol=1e-8)
     assert out["condition"] == pytest.approx(sigma[0] / sigma[-1], rel=1e-6)
     assert out["fault"] == 0.0 and out["limit_held"] == 0.0
+
+
+def test_joint_velocity_bounds_are_the_ones_the_solve_keeps():
+    # The collision guard's recovery bounds its joints with
+    # joint_velocity_bounds: they must be the compiled solve's own.
+    rng = np.random.default_rng(31)
+    jinv = JacobianInverse(rows=6, position_limits=LIMITS)
+    touched = 0
+    for _ in range(200):
+        q = rng.uniform(-1.0, 1.0, 7) * LIMITS
+        J = jacobian(q)
+        b = np.r_[rng.uniform(-3000, 3000, 3), rng.uniform(-6, 6, 3)]
+        qdot = jinv.solve(pack_sequence(b, J), q)
+        low, high = jinv.joint_velocity_bounds(q)
+        assert np.all(qdot >= low - 1e-12) and np.all(qdot <= high + 1e-12)
+        touched += np.any(np.isclose(qdot, low, rtol=0, atol=1e-12)
+                          | np.isclose(qdot, high, rtol=0, atol=1e-12))
+    assert touched > 150
+    np.testing.assert_array_equal(
+        JacobianInverse().joint_velocity_bounds(), (-VELOCITY_LIMITS,
+                                                    VELOCITY_LIMITS))
