@@ -292,7 +292,12 @@ class PressAndSlide:
     ``slide_mm`` (world frame) at ``slide_speed_mm_s``. The target is the
     hand's start pose, then the slide: ``target:`` is not used. The
     pressing axis follows the force loop (damping ``damping`` N·s/m,
-    virtual mass ``mass`` kg), the other five axes the target."""
+    virtual mass ``mass`` kg), the other five axes the target. The task
+    starts where the tool is and waits, the arm still, until the sensor's
+    readings are OK; an approach that has gone ``max_approach_mm`` without
+    contact stops there; at the end of the run the tool backs off
+    ``retract_mm`` against the pressing direction (at the approach speed)
+    before the arm stops."""
     force_n: float = 10.0
     axis: str = "-z"
     frame: str = "world"
@@ -305,6 +310,8 @@ class PressAndSlide:
     damping: float = 1000.0
     max_speed_mm_s: float = 50.0
     max_acceleration_mm_s2: float = 500.0
+    max_approach_mm: float = 100.0
+    retract_mm: float = 20.0
 
 
 @dataclasses.dataclass

@@ -101,7 +101,8 @@ class JointTaskPorts:
 class TargetPorts:
     """What a target adder provides: frm_ctrl's target frame, and move's
     input for frm_ctrl's state (None for sliders, which do not advance);
-    the gamepad's input for the current hand frame (else None)."""
+    the input for the current hand frame of a target that starts (or holds)
+    where the hand is (else None)."""
     system: MoveCommand | PoseSliders | PressAndSlidePath | GamepadTarget
     frame: OutputPort
     state: InputPort | None
@@ -366,8 +367,10 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
         with _scenario_field("force_task"):
             path = builder.AddSystem(PressAndSlidePath(
                 StartHandFrame(scenario, model), slide_mm=task.slide_mm,
-                speed_mm_s=task.slide_speed_mm_s, settle_s=task.settle_s))
-        return TargetPorts(path, path.GetOutputPort("frame"), None)
+                speed_mm_s=task.slide_speed_mm_s, settle_s=task.settle_s,
+                period=scenario.time_step))
+        return TargetPorts(path, path.GetOutputPort("frame"), None,
+                           path.GetInputPort("cur_frm"))
     if isinstance(config, Waypoints):
         poses = [_transform(pose, f"target.poses[{i}]")
                  for i, pose in enumerate(config.poses)]
@@ -562,8 +565,8 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
         connect(command, force.stop.GetInputPort("vel"))
         command = force.stop.GetOutputPort("vel")
         if isinstance(task, PressAndSlide):
-            connect(force.controller.GetOutputPort("contact_time"),
-                    target.system.GetInputPort("contact_time"))
+            connect(force.controller.GetOutputPort("phase"),
+                    target.system.GetInputPort("phase"))
     connect(command, arm.vel)
     pushes = None
     if scenario.pushes:
@@ -650,7 +653,8 @@ def _admittance(task, X_FT, period) -> AdmittanceController:
             max_acceleration_mm_s2=task.max_acceleration_mm_s2,
             approach_axis=task.axis,
             approach_speed=task.approach_speed_mm_s,
-            contact_n=task.contact_n, period=period)
+            contact_n=task.contact_n, max_approach_mm=task.max_approach_mm,
+            retract_mm=task.retract_mm, period=period)
     return AdmittanceController(
         control_frame=task.frame, tool=tool, mass=task.mass,
         damping=task.damping, stiffness=task.stiffness,

@@ -6,6 +6,7 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, transform_from_frame
+from pa10drake.systems.wrench_conditioner import OK
 from pa10drake.systems.wrench_sensor import checked_wrench, cross
 
 FRAMES = ("tool", "world")
@@ -17,6 +18,23 @@ _MASS, _DAMPING, _STIFFNESS, _REFERENCE = (slice(0, 6), slice(6, 12),
 _MAX_SPEED, _MAX_ANGULAR_SPEED, _MAX_ACCEL, _MAX_ANGULAR_ACCEL = 24, 25, 26, 27
 _APPROACH_AXIS, _APPROACH_SIGN, _APPROACH_SPEED, _CONTACT_N = 28, 29, 30, 31
 _PARAMS = 32
+# The task's phase (the ``phase`` output), in words for the terminal.
+WAITING, APPROACHING, RUNNING, HOLDING, NO_CONTACT, RETRACTING, RETRACTED = \
+    range(7)
+PHASE_WORDS = {
+    WAITING: "waits for the sensor's readings to be OK; the arm holds",
+    APPROACHING: "approaching the surface along {axis} (at most {max:g} mm)",
+    RUNNING: "the force loop runs",
+    HOLDING: "holds while the sensor's readings are not OK",
+    NO_CONTACT: "no contact within {max:g} mm; the arm holds",
+    RETRACTING: "backing off {retract:g} mm along the pressing axis",
+    RETRACTED: "backed off; done",
+}
+# The end parameters' layout: the approach's limit (mm), the back-off's
+# length (mm) and speed (mm/s).
+_MAX_APPROACH, _RETRACT, _RETRACT_SPEED = range(3)
+# The phase group: the phase, then where the back-off began (3, world, mm).
+_PHASE, _RETRACT_FROM = 0, slice(1, 4)
 # The memory (a discrete state group): the admittance's velocity (6, m/s and
 # rad/s, control frame), the anchor (12, the hand frame where the loop
 # started, world, mm), anchored (1). The contact time and the output
@@ -53,6 +71,7 @@ class AdmittanceController(LeafSystem):
         - wrench
         - wrench_ref
         - contact_time
+        - phase
 
     ``wrench`` (6) is ft_cond's: the external wrench on the tool about the
     flange origin, in the flange (sensor) frame, N and N·m; ``status`` its
@@ -76,7 +95,18 @@ class AdmittanceController(LeafSystem):
     the direction the tool presses in) the loop first moves along it at
     ``approach_speed`` (mm/s) until the surface pushes back with
     ``contact_n`` (N); ``contact_time`` (1, s) latches that time (NaN
-    before), and the admittance takes over.
+    before), and the admittance takes over. An approach that has gone
+    ``max_approach_mm`` from the anchor without contact gives up: ``vel``
+    is zero from then on (NO_CONTACT).
+
+    ``phase`` (1) says where the task is: WAITING (no OK reading yet: the
+    loop has not started), APPROACHING, RUNNING, HOLDING (the reading is
+    not OK: ``vel`` zero), NO_CONTACT, RETRACTING, RETRACTED
+    (PHASE_WORDS). ``retract(context)`` ends the task: the tool backs off
+    ``retract_mm`` against the pressing direction at ``retract_speed``
+    (mm/s; default the approach speed), the force no longer followed, then
+    ``vel`` is zero (RETRACTED at once if the loop never started or there
+    is no pressing axis).
 
     Masses (kg, kg·m²), dampings (N·s/m, N·m·s/rad), stiffnesses (N/m,
     N·m/rad), the reference (N, N·m) and the caps (mm/s, rad/s, mm/s²,
@@ -91,7 +121,8 @@ class AdmittanceController(LeafSystem):
                  wrench_ref=(0.0,) * 6, max_speed_mm_s=200.0,
                  max_angular_speed=1.0, max_acceleration_mm_s2=2000.0,
                  max_angular_acceleration=10.0, approach_axis=None,
-                 approach_speed=0.0, contact_n=2.0, period=1e-3):
+                 approach_speed=0.0, contact_n=2.0, max_approach_mm=100.0,
+                 retract_mm=0.0, retract_speed=None, period=1e-3):
         super().__init__()
         self.set_name("force_ctrl")
         if control_frame not in FRAMES:
@@ -127,8 +158,22 @@ class AdmittanceController(LeafSystem):
                           max_angular_acceleration=max_angular_acceleration,
                           approach_speed=approach_speed,
                           contact_n=contact_n)))
+        retract_speed = approach_speed if retract_speed is None \
+            else retract_speed
+        for name, value in (("max_approach_mm", max_approach_mm),
+                            ("retract_mm", retract_mm),
+                            ("retract_speed", retract_speed)):
+            if not (np.isfinite(value) and value >= 0) or (
+                    value == 0 and name != "retract_mm"
+                    and (name == "max_approach_mm" or retract_mm > 0)):
+                raise ValueError(f"force_ctrl: {name} must be "
+                                 f"{'>= 0' if name == 'retract_mm' else '> 0'}"
+                                 f", got {value}")
+        self._end_params = self.DeclareNumericParameter(BasicVector(
+            [max_approach_mm, retract_mm, retract_speed]))
         self._groups = [self.DeclareDiscreteState(BasicVector(initial))
                         for initial in (np.zeros(19), [np.nan], np.zeros(6))]
+        self._phase = self.DeclareDiscreteState(BasicVector(np.zeros(4)))
         self._wrench = self.DeclareVectorInputPort("wrench", 6)
         self._status = self.DeclareVectorInputPort("status", 1)
         self._frame = self.DeclareVectorInputPort("frame", 12)
@@ -141,6 +186,10 @@ class AdmittanceController(LeafSystem):
                     _REFERENCE]),
             prerequisites_of_calc={self.all_parameters_ticket()})
         self.DeclareStateOutputPort("contact_time", self._groups[1])
+        self.DeclareVectorOutputPort(
+            "phase", 1, lambda context, output: output.SetAtIndex(
+                0, context.get_discrete_state(self._phase)[_PHASE]),
+            prerequisites_of_calc={self.xd_ticket()})
 
     @staticmethod
     def _checked(values, **fields) -> np.ndarray:
@@ -203,6 +252,43 @@ class AdmittanceController(LeafSystem):
         """When the approach met the surface (s), NaN before."""
         return context.get_discrete_state(self._groups[1]).GetAtIndex(0)
 
+    def phase(self, context) -> int:
+        """The task's phase in ``context`` (WAITING … RETRACTED)."""
+        return int(context.get_discrete_state(self._phase)[_PHASE])
+
+    def PhaseText(self, context) -> str:
+        """The phase in words."""
+        params = context.get_numeric_parameter(self._params).get_value()
+        end = context.get_numeric_parameter(self._end_params).get_value()
+        axis = "xyz"[int(params[_APPROACH_AXIS])]
+        return PHASE_WORDS[self.phase(context)].format(
+            axis=("-" if params[_APPROACH_SIGN] < 0 else "+") + axis,
+            max=end[_MAX_APPROACH], retract=end[_RETRACT])
+
+    def retract(self, context) -> None:
+        """Ends the task in ``context``: the tool backs off ``retract_mm``
+        from where it is against the pressing direction, then holds."""
+        phase = context.get_mutable_discrete_state(self._phase)
+        if phase[_PHASE] in (RETRACTING, RETRACTED):
+            return
+        params = context.get_numeric_parameter(self._params).get_value()
+        end = context.get_numeric_parameter(self._end_params).get_value()
+        memory = context.get_discrete_state(self._groups[0]).get_value()
+        if params[_APPROACH_AXIS] < 0 or not memory[18] or \
+                end[_RETRACT] == 0:
+            phase[_PHASE] = RETRACTED
+            context.get_mutable_discrete_state(self._groups[2]).SetZero()
+            return
+        phase[_PHASE] = RETRACTING
+        phase[_RETRACT_FROM] = self._frame.Eval(context)[9:]
+
+    def _axis_in_world(self, params, frame):
+        """The pressing direction (unit, world) at the hand ``frame``."""
+        direction = np.zeros(3)
+        direction[int(params[_APPROACH_AXIS])] = params[_APPROACH_SIGN]
+        return frame[:9].reshape(3, 3) @ direction if self._tool_frame \
+            else direction
+
     def _calc_wrench(self, context, output):
         # The same as the compiled step's: about the tool point, in the
         # control frame.
@@ -217,13 +303,41 @@ class AdmittanceController(LeafSystem):
                                              R_CS @ torque_T]))
 
     def _update(self, context, discrete_state):
+        phase = discrete_state.get_mutable_value(self._phase)
+        vel = discrete_state.get_mutable_value(self._groups[2])
+        if phase[_PHASE] in (NO_CONTACT, RETRACTED):
+            vel[:] = 0.0
+            return EventStatus.Succeeded()
+        params = context.get_numeric_parameter(self._params).get_value()
+        end = context.get_numeric_parameter(self._end_params).get_value()
+        frame = self._frame.Eval(context)
+        if phase[_PHASE] == RETRACTING:
+            away = -self._axis_in_world(params, frame)
+            if away @ (frame[9:] - phase[_RETRACT_FROM]) >= end[_RETRACT]:
+                phase[_PHASE] = RETRACTED
+                vel[:] = 0.0
+            else:
+                vel[:] = np.r_[away * end[_RETRACT_SPEED], 0.0, 0.0, 0.0]
+            return EventStatus.Succeeded()
         # The compiled step (_kernels.admittance_step) does what the
         # docstring says; every group starts as the context's.
+        status = self._status.Eval(context)[0]
+        memory, contact_time = (discrete_state.get_mutable_value(group)
+                                for group in self._groups[:2])
         _kernels.admittance_step(
-            self._wrench.Eval(context), self._status.Eval(context)[0],
-            self._frame.Eval(context), self._R_TS, self._p_ST,
-            context.get_numeric_parameter(self._params).get_value(),
-            self._tool_frame, self._period, context.get_time(),
-            *(discrete_state.get_mutable_value(group)
-              for group in self._groups))
+            self._wrench.Eval(context), status, frame, self._R_TS,
+            self._p_ST, params, self._tool_frame, self._period,
+            context.get_time(), memory, contact_time, vel)
+        if not memory[18]:
+            phase[_PHASE] = WAITING
+        elif params[_APPROACH_AXIS] >= 0 and np.isnan(contact_time[0]):
+            travelled = self._axis_in_world(params, frame) @ (
+                frame[9:] - memory[15:18])
+            if travelled >= end[_MAX_APPROACH]:
+                phase[_PHASE] = NO_CONTACT
+                vel[:] = 0.0
+            else:
+                phase[_PHASE] = APPROACHING if status == OK else HOLDING
+        else:
+            phase[_PHASE] = RUNNING if status == OK else HOLDING
         return EventStatus.Succeeded()

@@ -49,8 +49,9 @@ FRAMES = ("world", "tool")
 # the latched status (STOPPED, UNCHANGED or 0), time of the last change,
 # capturing (0/1: stopped, the target is the hand itself until it comes to
 # rest), the time the hand was last seen moving, the twist (6: mm/s, rad/s,
-# in the control frame), the hold frame (12: while capturing, the hand at
-# the last poll), the last reading (NUM_AXES + NUM_BUTTONS)].
+# in the control frame), the hold frame (12: the pose held; while driving
+# its rotation is the orientation last commanded; while capturing, the hand
+# at the last poll), the last reading (NUM_AXES + NUM_BUTTONS)].
 _STATUS, _TOOL, _FRAME_HELD, _LATCHED, _CHANGED, _CAPTURING, _MOVED = \
     range(7)
 _TWIST = slice(7, 13)
@@ -128,10 +129,15 @@ class GamepadTarget(LeafSystem):
     or the tool's (the BACK button switches). ``frame`` (12, world, mm) is
     the hand's current frame ``cur_frm`` moved by that twist times
     ``lookahead`` (s; frm_ctrl's k_pv), so frm_ctrl commands the twist
-    itself. When the pad stops driving, ``frame`` follows the hand until
-    it comes to rest (it moves less than AT_REST between polls for REST_S),
-    then holds that pose (at first the start ``frame``): nothing pulls a
-    coasting arm back.
+    itself; its orientation is the one last commanded (the hand's while
+    the pad turns it, else the one held), so a hand that drifts in turn
+    while it travels (near the edge of the workspace) is turned back. When
+    the pad stops driving, ``frame`` follows the hand until it comes to
+    rest (it moves less than AT_REST between polls for REST_S), then holds
+    that pose: nothing pulls a coasting arm back. At first it holds the
+    hand where it is when the simulation is initialized (``cur_frm`` then:
+    on the real arm, the driver's measured pose), or ``frame`` without
+    ``cur_frm``: the arm moves only when someone drives it.
 
     The hand moves only while the dead-man button (``deadman_button``, the
     left bumper; ``deadman=False``: no such rule) is held. It holds still
@@ -186,6 +192,7 @@ class GamepadTarget(LeafSystem):
         initial[_HOLD] = frame
         self._state_index = self.DeclareDiscreteState(BasicVector(initial))
         self.DeclarePeriodicDiscreteUpdateEvent(poll_period, 0.0, self._poll)
+        self.DeclareInitializationDiscreteUpdateEvent(self._hold_start)
         self._cur_frm = self.DeclareVectorInputPort("cur_frm", 12)
         self.DeclareVectorOutputPort(
             "frame", 12, self._calc_frame,
@@ -206,6 +213,13 @@ class GamepadTarget(LeafSystem):
 
     def _state(self, context):
         return context.get_discrete_state(self._state_index).get_value()
+
+    def _hold_start(self, context, discrete_state):
+        if not self._cur_frm.HasValue(context):
+            return EventStatus.DidNothing()
+        discrete_state.get_mutable_value(self._state_index)[_HOLD] = \
+            self._cur_frm.Eval(context)
+        return EventStatus.Succeeded()
 
     def _poll(self, context, discrete_state):
         old = self._state(context)
@@ -245,6 +259,10 @@ class GamepadTarget(LeafSystem):
             new[_TWIST] = twist * self._scale
         new[_STATUS] = status
         new[_CAPTURING] = 0.0
+        if status == MOVING and (np.any(new[_TWIST][3:])
+                                 or np.any(old[_TWIST][3:])):
+            # Turning: the orientation held from here on is the hand's.
+            new[_HOLD][:9] = self._cur_frm.Eval(context)[:9]
         if status != MOVING:
             new[_TWIST] = 0.0
             # A stopped hand still coasts (the step under way, a real arm's
@@ -268,8 +286,9 @@ class GamepadTarget(LeafSystem):
                                  if state[_CAPTURING] else state[_HOLD])
             return
         cur = self._cur_frm.Eval(context)
-        R = cur[:9].reshape(3, 3)
         twist = state[_TWIST] * self._lookahead
+        # Turning, from the hand's orientation; else the one held.
+        R = (cur if np.any(twist[3:]) else state[_HOLD])[:9].reshape(3, 3)
         if state[_TOOL]:
             twist = np.r_[R @ twist[:3], R @ twist[3:]]
         output.SetFromVector(frame_from_rotation_position(

@@ -38,20 +38,25 @@ class PoseSliders(ResetSliders):
         - frame
 
     It stands where ``move`` does in the figure: ``frame`` (12, mm) is the
-    target for frm_ctrl, read from the sliders at every evaluation. The
-    sliders start at ``frame`` (e.g. the hand's pose at the start) rounded
-    to their steps of 0.25 mm and 0.25°, so the arm settles by at most half
-    that before a slider moves. Positions range over ``ranges_mm`` (three
-    (low, high) pairs, e.g. the reachable workspace above the table;
-    default ``reach_mm`` either side of the start), angles over ±180°.
+    target for frm_ctrl. It holds a pose until a slider moves: the hand
+    where it is when the simulation is initialized (``cur_frm`` then: on
+    the real arm, the driver's measured pose; ``frame`` without
+    ``cur_frm``), exactly, not rounded to the sliders' steps of 0.25 mm and
+    0.25°, so an untouched arm does not move at all. The sliders show that
+    pose (rounded, and within their ranges); once one reads otherwise,
+    ``frame`` is the sliders' pose, read at every evaluation. Positions
+    range over ``ranges_mm`` (three (low, high) pairs, e.g. the reachable
+    workspace above the table; default ``reach_mm`` either side of the
+    start), angles over ±180°.
 
-    "home" puts every slider back at the start pose. "stop (hold here)"
-    holds the hand where it is: from the click ``frame`` is the hand's
-    current frame ``cur_frm`` (the world frame, mm), and the sliders move
-    there. "pose fine / coarse" swaps the sliders for fine ones, ±40 mm and
-    ±8° about their values in 1/16 steps (under 1 mm and 0.2° per pixel),
-    and back. Between a click and the next poll the output already reads
-    the new target.
+    "home" goes back to the start pose (held exactly again). "stop (hold
+    here)" holds the hand where it is: from the click ``frame`` is the
+    hand's current frame ``cur_frm`` (the world frame, mm), held, and the
+    sliders move there. "pose fine / coarse" swaps the sliders for fine
+    ones, ±40 mm and ±8° about their values in 1/16 steps (under 1 mm and
+    0.2° per pixel), and back, keeping a held pose. Between a click and the
+    next poll the output already reads the new target. The held pose, the
+    start pose and the values the sliders show for each are discrete state.
     """
 
     def __init__(self, meshcat, frame, *, reach_mm=800.0, ranges_mm=None,
@@ -60,8 +65,7 @@ class PoseSliders(ResetSliders):
         if not (np.isfinite(reach_mm) and reach_mm > 0):
             raise ValueError(f"pose_slider: reach_mm must be > 0, got "
                              f"{reach_mm}")
-        rpy = RollPitchYaw(RotationMatrix(frame[:9].reshape(3, 3))).vector()
-        home = np.round(np.r_[frame[9:], np.rad2deg(rpy)] / STEP) * STEP
+        home = _slider_values(frame, STEP)
         if ranges_mm is None:
             ranges_mm = [(v - reach_mm, v + reach_mm) for v in home[:3]]
         ranges = np.asarray(ranges_mm, dtype=float)
@@ -77,13 +81,13 @@ class PoseSliders(ResetSliders):
         super().__init__(meshcat, self._coarse, home, HOME_BUTTON,
                          poll_period=poll_period)
         self.set_name("pose_slider")
-        self._home = home
-        self._home_frame = _frame_of(home)
         meshcat.AddButton(STOP_BUTTON)
         meshcat.AddButton(FINE_BUTTON)
-        # [fine (0/1), stop clicks seen, fine clicks seen].
-        self._state_index = self.DeclareDiscreteState(
-            BasicVector(np.zeros(3)))
+        initial = np.zeros(_SIZE)
+        initial[_HOLD] = initial[_HOME] = frame
+        initial[_HOLD_VALUES] = initial[_HOME_VALUES] = home
+        self._state_index = self.DeclareDiscreteState(BasicVector(initial))
+        self.DeclareInitializationDiscreteUpdateEvent(self._hold_start)
         self.DeclarePeriodicDiscreteUpdateEvent(poll_period, 0.0,
                                                 self._poll_buttons)
         self._cur_frm = self.DeclareVectorInputPort("cur_frm", 12)
@@ -93,7 +97,7 @@ class PoseSliders(ResetSliders):
                                    self._cur_frm.ticket()})
 
     def is_fine(self, context) -> bool:
-        return bool(self._state(context)[0] > 0.5)
+        return bool(self._state(context)[_FINE] > 0.5)
 
     def ranges(self):
         """The coarse sliders' (label, low, high, step)."""
@@ -107,36 +111,48 @@ class PoseSliders(ResetSliders):
                 self._meshcat.GetButtonClicks(FINE_BUTTON))
 
     def _stop_pending(self, context) -> bool:
-        return self._clicks()[0] > self._state(context)[1]
+        return self._clicks()[0] > self._state(context)[_STOPS]
 
-    def _hand_values(self, context):
-        """The hand's frame as slider values (mm, degrees), or the sliders'
-        own values without ``cur_frm``."""
+    def _holding(self, state) -> bool:
+        """Whether the sliders still show the held pose."""
+        return np.array_equal(self.slider_values(), state[_HOLD_VALUES])
+
+    def _hold_start(self, context, discrete_state):
         if not self._cur_frm.HasValue(context):
-            return np.asarray(self.slider_values())
-        cur = self._cur_frm.Eval(context)
-        rpy = RollPitchYaw(RotationMatrix.ProjectToRotationMatrix(
-            cur[:9].reshape(3, 3))).vector()
-        return np.r_[cur[9:], np.rad2deg(rpy)]
+            return EventStatus.DidNothing()
+        state = discrete_state.get_mutable_vector(
+            self._state_index).get_mutable_value()
+        state[_HOLD] = state[_HOME] = self._cur_frm.Eval(context)
+        state[_HOLD_VALUES] = state[_HOME_VALUES] = self._show(
+            _slider_values(state[_HOME], STEP), fine=state[_FINE] > 0.5,
+            home=None)
+        return EventStatus.Succeeded()
 
     def _poll_buttons(self, context, discrete_state):
         state = discrete_state.get_mutable_vector(
             self._state_index).get_mutable_value()
         stops, fines = self._clicks()
-        if stops <= state[1] and fines <= state[2]:
+        if stops <= state[_STOPS] and fines <= state[_FINES]:
             return EventStatus.DidNothing()
+        holding = self._holding(state)
         values = np.asarray(self.slider_values())
-        if stops > state[1]:
-            values = self._hand_values(context)
-        if fines > state[2]:
-            state[0] = 1.0 - state[0]
-        self._show(values, fine=state[0] > 0.5)
-        state[1], state[2] = stops, fines
+        if stops > state[_STOPS] and self._cur_frm.HasValue(context):
+            state[_HOLD] = self._cur_frm.Eval(context)
+            values = _slider_values(state[_HOLD])
+            holding = True
+        if fines > state[_FINES]:
+            state[_FINE] = 1.0 - state[_FINE]
+        shown = self._show(values, fine=state[_FINE] > 0.5,
+                           home=state[_HOME_VALUES])
+        if holding:
+            state[_HOLD_VALUES] = shown
+        state[_STOPS], state[_FINES] = stops, fines
         return EventStatus.Succeeded()
 
-    def _show(self, values, *, fine):
-        """The sliders (coarse, or fine about ``values``) set to
-        ``values``."""
+    def _show(self, values, *, fine, home):
+        """The sliders (coarse, or fine about ``values``) set to ``values``
+        (rounded to their steps, within their ranges); returns what they
+        show. New coarse sliders reset to ``home`` (None: ``values``)."""
         if fine:
             step = FINE_STEP
             values = np.round(values / step) * step
@@ -150,29 +166,54 @@ class PoseSliders(ResetSliders):
                              [high for _, _, high, _ in sliders])
         if fine or self.labels()[0] != LABELS[0]:
             # New ranges; coarse sliders already there just move.
-            self.replace_sliders(sliders, values if fine else self._home)
+            self.replace_sliders(sliders, values if fine or home is None
+                                 else home)
         for label, value in zip(self.labels(), values):
             self._meshcat.SetSliderValue(label, value)
+        return np.asarray(self.slider_values())
 
     def _poll_button(self, context, discrete_state):
-        # home: the coarse sliders back at the start pose.
+        # home: the coarse sliders back at the start pose, held.
         if not self.reset_pending(context):
             return EventStatus.DidNothing()
-        if self.labels()[0] != LABELS[0]:
-            self.replace_sliders(self._coarse, self._home)
-            discrete_state.get_mutable_vector(
-                self._state_index).SetAtIndex(0, 0.0)
-        return super()._poll_button(context, discrete_state)
+        state = discrete_state.get_mutable_vector(
+            self._state_index).get_mutable_value()
+        state[_FINE] = 0.0
+        state[_HOLD] = state[_HOME]
+        state[_HOLD_VALUES] = self._show(state[_HOME_VALUES], fine=False,
+                                         home=state[_HOME_VALUES])
+        discrete_state.get_mutable_vector(self._clicks_index).SetAtIndex(
+            0, self._meshcat.GetButtonClicks(self._button))
+        return EventStatus.Succeeded()
 
     def _calc_frame(self, context, output):
+        state = self._state(context)
         if self.reset_pending(context):
-            output.SetFromVector(self._home_frame)
-        elif self._stop_pending(context):
-            output.SetFromVector(self._cur_frm.Eval(context)
-                                 if self._cur_frm.HasValue(context)
-                                 else _frame_of(self.slider_values()))
+            output.SetFromVector(state[_HOME])
+        elif self._stop_pending(context) and self._cur_frm.HasValue(context):
+            output.SetFromVector(self._cur_frm.Eval(context))
+        elif self._holding(state):
+            output.SetFromVector(state[_HOLD])
         else:
             output.SetFromVector(_frame_of(self.slider_values()))
+
+
+# The discrete state: fine (0/1), stop and fine clicks seen, the held pose
+# (12) and what the sliders show for it (6), the start pose (12) and its
+# slider values (6).
+_FINE, _STOPS, _FINES = range(3)
+_HOLD, _HOLD_VALUES = slice(3, 15), slice(15, 21)
+_HOME, _HOME_VALUES = slice(21, 33), slice(33, 39)
+_SIZE = 39
+
+
+def _slider_values(frame, step=None):
+    """x y z (mm), roll pitch yaw (degrees) of a 12-value frame, rounded
+    to ``step`` if given."""
+    rpy = RollPitchYaw(RotationMatrix.ProjectToRotationMatrix(
+        np.asarray(frame[:9]).reshape(3, 3))).vector()
+    values = np.r_[frame[9:], np.rad2deg(rpy)]
+    return values if step is None else np.round(values / step) * step
 
 
 def _frame_of(values):
