@@ -113,7 +113,14 @@ class ArmStatus:
         if arm_name == "pa10vel":
             fresh, state, fault = self._port("pa10vel", "driver_state")
             driver = DriverState([fresh, state, fault])
-            if driver == DRIVER_REFUSING:
+            if driver == DRIVER_REFUSING and \
+                    int(state) == lcmt_pa10_status.FAULT:
+                reasons[("driver", "fault")] = (
+                    "the driver faulted (FAULT latches: zero velocity "
+                    "until the driver restarts): "
+                    + (self._driver_message() or "no reason given"),
+                    "driver FAULT")
+            elif driver == DRIVER_REFUSING:
                 reason = FAULT_WORDS.get(int(fault), "fault")
                 reasons[("driver", f"refusing {int(fault)}")] = (
                     f"the driver refuses commands: {reason}",
@@ -127,6 +134,14 @@ class ArmStatus:
                     "no session with the driver: the arm is stopped",
                     "driver: no session")
         return reasons
+
+    def _driver_message(self) -> str:
+        """The words of the driver's latest status (its ``message``: why
+        it faulted)."""
+        receiver = self._systems["pa10vel"].GetSubsystemByName(
+            "status_receiver")
+        return receiver.GetInputPort("status").Eval(
+            receiver.GetMyContextFromRoot(self._context)).message
 
     def check(self, t):
         reasons = self.reasons()
