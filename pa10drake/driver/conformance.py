@@ -26,8 +26,9 @@ driver does, for ``ticks`` ticks. The checks and their bounds:
   its wall-clock time; one that never blocked counts its CPU time, the rest
   having been taken by the machine (another process, the hypervisor), which
   ``--realtime-priority`` and a quiet machine cure and a faster backend
-  does not; calls the scheduler interrupted are left out of the worst. The
-  wall-clock worst is shown beside.
+  does not; calls the scheduler interrupted are left out, unless they are
+  more than 10 % of the calls (then the machine is too busy to tell, and
+  they count). The wall-clock worst is shown beside.
 - ``still``: under zero commands no angle moved more than ``STILL_ANGLE``
   (0.05 deg) and every velocity stayed below the driver's STOPPED_SPEED
   (0.01 rad/s).
@@ -59,6 +60,10 @@ DEFAULT_TICKS = 3000
 # a thousand may run past it, and none may stall the loop for more than five
 # ticks (a tenth of the default 50 ms watchdog).
 TIME_BUDGETS = (0.2, 0.5, 1.0, 5.0)
+# Calls the scheduler interrupted are left out of the timing while they are
+# at most this share of the calls; more, and the machine is too busy to
+# tell the backend from it (a backend that spins is interrupted often).
+MAX_PREEMPTED_SHARE = 0.1
 MAX_TIME_CONSTANT = 0.2
 STILL_ANGLE = np.deg2rad(0.05)
 MOTION_JOINT = JOINT_NAMES.index("W2")
@@ -197,9 +202,9 @@ class _Calls:
     time; one that never blocked is charged its CPU time, the rest of its
     wall-clock time having been taken by the machine (another process, the
     hypervisor), not spent by the backend. A call during which the
-    scheduler took the CPU away (an involuntary switch) is left out of the
-    worst case (on a virtual machine its CPU time can include the time it
-    was away) but counted in the percentiles."""
+    scheduler took the CPU away (an involuntary switch) is left out (on a
+    virtual machine its CPU time can include the time it was away), unless
+    more than MAX_PREEMPTED_SHARE of the calls were."""
 
     def __init__(self):
         self.charged, self.wall, self.preempted = [], [], []
@@ -228,19 +233,23 @@ class _Calls:
     def check(self, name, period) -> Check:
         charged, wall = np.array(self.charged), np.array(self.wall)
         preempted = np.array(self.preempted, dtype=bool)
-        kept = charged[~preempted] if (~preempted).any() else charged
-        figures = (np.median(charged), np.percentile(charged, 99),
-                   np.percentile(charged, 99.9), kept.max())
+        leave_out = preempted.mean() <= MAX_PREEMPTED_SHARE
+        counted = charged[~preempted] if leave_out else charged
+        figures = (np.median(counted), np.percentile(counted, 99),
+                   np.percentile(counted, 99.9), counted.max())
         budgets = [share * period for share in TIME_BUDGETS]
         ok = all(f <= b for f, b in zip(figures, budgets))
         words = ", ".join(
             f"{label} {f * 1e3:.3f} ms (≤ {b * 1e3:g})"
             for label, f, b in zip(("median", "p99", "p99.9", "worst"),
                                    figures, budgets))
-        return Check(name, ok, f"{words} over {charged.size} calls "
-                     f"(wall-clock worst {wall.max() * 1e3:.3f} ms; "
-                     f"{np.count_nonzero(preempted)} preempted, not in the "
-                     f"worst)")
+        left_out = (f"{np.count_nonzero(preempted)} preempted left out"
+                    if leave_out else
+                    f"{np.count_nonzero(preempted)} preempted, counted: "
+                    f"more than {MAX_PREEMPTED_SHARE:.0%}")
+        return Check(name, ok, f"{words} over {counted.size} of "
+                     f"{charged.size} calls (wall-clock worst "
+                     f"{wall.max() * 1e3:.3f} ms; {left_out})")
 
 
 def _count_line(what, count, total, first):
