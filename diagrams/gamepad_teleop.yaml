@@ -13,7 +13,8 @@ target: !GamepadTeleop
   frame: world
   deadzone: 0.1
   deadman: true
-  max_unchanged_s: 3.0
+  # max_unchanged_s: one unchanged reading drives 3 s at most here, 0.5 s
+  # on the real arm (a page that froze with a stick held)
 joint_task: !Posture
   nominal_deg: [0.0, 30.0, 0.0, 90.0, 0.0, 60.0, 0.0]
   gain: 0.5

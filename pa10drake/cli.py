@@ -1,7 +1,10 @@
 """The ``pa10drake`` command."""
 
 import argparse
+import queue
+import signal
 import sys
+import threading
 import time
 
 import numpy as np
@@ -175,14 +178,20 @@ class _ForceEvents:
     force loop holding for a stale or non-finite reading) and a protective
     stop, one line per change."""
 
-    def __init__(self, diagram, context):
+    def __init__(self, diagram, context, scenario):
+        from pa10drake.scenario import PressAndSlide
         self._conditioner = diagram.GetSubsystemByName("ft_cond")
         self._stop = diagram.GetSubsystemByName("force_stop")
         self._conditioner_context = self._conditioner.GetMyContextFromRoot(
             context)
         self._stop_context = self._stop.GetMyContextFromRoot(context)
+        self._task = None
+        if isinstance(scenario.force_task, PressAndSlide):
+            self._task = diagram.GetSubsystemByName("force_ctrl")
+            self._task_context = self._task.GetMyContextFromRoot(context)
         self._status = None
         self._stopped = ""
+        self._phase = None
 
     def check(self, t):
         from pa10drake.systems.wrench_conditioner import (
@@ -200,6 +209,13 @@ class _ForceEvents:
                             "(zero)"}[status]
             print(f"t = {t:.3f} s: force sensor {words}", flush=True)
             self._status = status
+        if self._task is not None:
+            phase = self._task.phase(self._task_context)
+            if phase != self._phase:
+                print(f"t = {t:.3f} s: press and slide "
+                      f"{self._task.PhaseText(self._task_context)}",
+                      flush=True)
+                self._phase = phase
         reason = self._stop.reason(self._stop_context)
         if reason != self._stopped:
             print(f"pa10drake: {reason}; the arm is stopped until reset"
@@ -208,18 +224,78 @@ class _ForceEvents:
             self._stopped = reason
 
 
+class _TerminalCommands:
+    """Lines typed in the terminal while a run with the wrist sensor goes
+    on, read by a thread of their own and acted on by ``check``: ``reset``
+    resets a protective stop, as the page's button does."""
+
+    def __init__(self, diagram, context):
+        self._stop = diagram.GetSubsystemByName("force_stop")
+        self._stop_context = self._stop.GetMyContextFromRoot(context)
+        self._lines = queue.Queue()
+        threading.Thread(target=self._read, daemon=True).start()
+        print("type `reset` and Enter here to reset a protective stop",
+              flush=True)
+
+    def _read(self):
+        for line in sys.stdin:
+            self._lines.put(line.strip())
+
+    def check(self, t):
+        while not self._lines.empty():
+            line = self._lines.get()
+            if line == "reset":
+                if self._stop.reason(self._stop_context):
+                    self._stop.reset(self._stop_context)
+                    print(f"t = {t:.3f} s: protective stop reset from the "
+                          f"terminal", flush=True)
+                else:
+                    print(f"t = {t:.3f} s: reset: no protective stop to "
+                          f"reset", flush=True)
+            elif line:
+                print(f"unknown command {line!r}: type `reset` and Enter "
+                      f"to reset a protective stop", flush=True)
+
+
+class _StopRequest:
+    """Ctrl-C (or SIGTERM) during a run: the first ends the run as its
+    duration would (a force task backs off first, the log and summary are
+    written), the second quits at once."""
+
+    def __init__(self):
+        self.reason = None
+
+    def __enter__(self):
+        self._previous = {}
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                self._previous[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        for signum, handler in self._previous.items():
+            signal.signal(signum, handler)
+
+    def _handle(self, signum, frame):
+        if self.reason is not None:
+            raise KeyboardInterrupt
+        self.reason = signal.Signals(signum).name
+        print(f"\n{self.reason}: ending the run (again to quit at once)",
+              file=sys.stderr, flush=True)
+
+
 # With a person at the controls a simulation more than this behind real time
 # (s) gives up the lag instead of running ahead to catch up.
 LAG_DROPPED_AFTER = 0.02
 
 
 def _run(simulator, scenario, move, move_context, events=(), *,
-         drop_lag=False):
-    """Advances to the scenario's duration, with a progress line each
-    second the run went slower than real time, and the ``events`` (checked
-    every 10 ms; their ``check(t)`` prints what changed); returns the wall
-    time. With ``drop_lag`` (a person at the controls) a run that falls
-    behind real time restarts the simulator's pacing from where it is, so
+         drop_lag=False, stop=None):
+    """Advances to the scenario's duration (or until ``stop``, a
+    _StopRequest, has a reason), with a progress line each second the run
+    went slower than real time, and the ``events`` (checked every 10 ms;
+    their ``check(t)`` prints what changed). With ``drop_lag`` (a person at
+    the controls) a run that falls behind real time restarts the simulator's pacing from where it is, so
     an input held for T s of wall time moves the arm for at most T s of
     simulated time."""
     start = time.monotonic()
@@ -229,7 +305,8 @@ def _run(simulator, scenario, move, move_context, events=(), *,
     t = 0.0
     interactive = sys.stderr.isatty()
     step = 0.1 if not events and not drop_lag else 0.01
-    while t < scenario.duration - 1e-9:
+    while t < scenario.duration - 1e-9 and (stop is None
+                                            or stop.reason is None):
         t = min(t + step, scenario.duration)
         simulator.AdvanceTo(t)
         for checker in events:
@@ -252,14 +329,13 @@ def _run(simulator, scenario, move, move_context, events=(), *,
                       flush=True)
     if interactive and reported:
         print(file=sys.stderr)
-    return time.monotonic() - start
 
 
 def _execute(args, scenario, *, command) -> int:
     """Builds the scenario's diagram and runs it: `sim` and `hw` alike."""
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
     from pa10drake.plotting import PlotLog
-    from pa10drake.scenario import HardwareArm
+    from pa10drake.scenario import HardwareArm, PressAndSlide
     from pa10drake.station import (
         MakeRmrcDiagram, ReachableWorkspace, TargetName)
     from pa10drake.status import ArmStatus
@@ -294,18 +370,28 @@ def _execute(args, scenario, *, command) -> int:
     context = simulator.get_context()
     move = diagram.GetSubsystemByName(TargetName(scenario))
     move_context = move.GetMyContextFromRoot(context)
+    if hardware:
+        _say_measured_start(diagram, context, scenario)
     late = _count_late_steps(simulator, scenario) if hardware else None
     sensing = scenario.force_sensor is not None or \
         scenario.force_task is not None
     events = [ArmStatus(diagram, context, scenario,
                         ReachableWorkspace(scenario), meshcat)]
     if sensing:
-        events.append(_ForceEvents(diagram, context))
+        events += [_ForceEvents(diagram, context, scenario),
+                   _TerminalCommands(diagram, context)]
 
-    wall = _run(simulator, scenario, move, move_context, events,
-                drop_lag=_teleoperated(scenario) and not hardware)
-    print(f"{command}: {scenario.duration:.1f} s in {wall:.1f} s "
-          f"({scenario.duration / wall:.2f}× real time)")
+    start = time.monotonic()
+    with _StopRequest() as stop:
+        _run(simulator, scenario, move, move_context, events,
+             drop_lag=_teleoperated(scenario) and not hardware, stop=stop)
+        if isinstance(scenario.force_task, PressAndSlide):
+            _retract(simulator, diagram, context, scenario, events)
+    wall = time.monotonic() - start
+    simulated = context.get_time()
+    print(f"{command}: {simulated:.1f} s in {wall:.1f} s "
+          f"({simulated / wall:.2f}× real time)"
+          + (f", ended by {stop.reason}" if stop.reason else ""))
     if late is not None:
         print(f"late steps (more than one command period, "
               f"{scenario.arm.command_period * 1e3:.0f} ms, behind real "
@@ -338,6 +424,51 @@ def _execute(args, scenario, *, command) -> int:
             print(f"plot: {args.plot}")
     _wait_for_ctrl_c(meshcat)
     return 0
+
+
+# The real arm's start further than this (degrees) from the scenario's
+# initial_joint_angles_deg on any joint is said.
+START_DIFFERENCE_DEG = 2.0
+
+
+def _say_measured_start(diagram, context, scenario):
+    """One line when the driver's arm starts elsewhere than the scenario's
+    angles: which joints, by how much."""
+    from pa10drake.pa10 import JOINT_NAMES
+    arm = diagram.GetSubsystemByName("pa10vel")
+    measured = arm.GetOutputPort("th").Eval(arm.GetMyContextFromRoot(context))
+    difference = np.rad2deg(measured - scenario.initial_positions())
+    far = np.flatnonzero(np.abs(difference) > START_DIFFERENCE_DEG)
+    if not far.size:
+        return
+    which = ", ".join(f"{JOINT_NAMES[i]} {difference[i]:+.1f}°" for i in far)
+    print(f"the arm starts away from the scenario's initial_joint_angles_deg"
+          f" (measured minus scenario): {which}; targets that wait for a "
+          f"person or the sensor start where it is", flush=True)
+
+
+def _retract(simulator, diagram, context, scenario, events):
+    """Ends press and slide: the tool backs off retract_mm along the
+    pressing axis before the run ends (so the arm is not left pressing)."""
+    from pa10drake.systems.admittance_controller import ENDED, RETRACTED
+    task = scenario.force_task
+    controller = diagram.GetSubsystemByName("force_ctrl")
+    controller_context = controller.GetMyContextFromRoot(context)
+    controller.retract(controller_context)
+    start = t = context.get_time()
+    # The back-off at the approach speed, and a second for the arm to lag.
+    limit = start + task.retract_mm / task.approach_speed_mm_s + 1.0
+    for checker in events:
+        checker.check(t)
+    while controller.phase(controller_context) not in (RETRACTED, ENDED) \
+            and t < limit:
+        t += 0.01
+        simulator.AdvanceTo(t)
+        for checker in events:
+            checker.check(t)
+    if controller.phase(controller_context) not in (RETRACTED, ENDED):
+        print(f"press and slide: not backed off {task.retract_mm:g} mm "
+              f"within {limit - start:.1f} s", file=sys.stderr, flush=True)
 
 
 def _print_force_summary(arrays, scenario):
@@ -408,11 +539,18 @@ def _sim(args) -> int:
 
 
 def _hw(args) -> int:
-    from pa10drake.scenario import HardwareArm
+    from pa10drake.scenario import GamepadTeleop, HardwareArm
     scenario = _load_scenario(args)
     # Any scenario runs on the hardware path here (its arm becomes pa10vel).
     if not isinstance(scenario.arm, HardwareArm):
         scenario.arm = HardwareArm()
+    if isinstance(scenario.target, GamepadTeleop) and \
+            not scenario.target.deadman and not args.allow_no_deadman:
+        raise ValueError(
+            "target: !GamepadTeleop {deadman: false} drives the real arm "
+            "with no dead-man button: the hand moves whenever a stick is "
+            "off centre, with nobody holding anything; set deadman: true, "
+            "or add --allow-no-deadman to mean it")
     if args.lcm_url is not None:
         scenario.arm.lcm.lcm_url = args.lcm_url
     return _execute(args, scenario, command="hw")
@@ -493,6 +631,10 @@ def _parser() -> argparse.ArgumentParser:
                        "hardware path, as diagrams/hardware.yaml")
     hw.add_argument("--lcm-url", default=None,
                     help="LCM URL (default: the scenario's; ttl=0)")
+    hw.add_argument(
+        "--allow-no-deadman", action="store_true",
+        help="yes, drive the real arm from the gamepad with deadman: false "
+             "(no dead-man button)")
     hw.set_defaults(run=_hw, record=None, plot=None, rate=None)
 
     commands.add_parser(

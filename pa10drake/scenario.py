@@ -102,7 +102,9 @@ class JointTeleop:
 
 @dataclasses.dataclass
 class Posture:
-    """The posture task: joint centring on ``nominal_deg``."""
+    """The posture task: joint centring on ``nominal_deg``. On the real arm
+    (``!HardwareArm``) the nominal is the posture the driver reports at the
+    start instead, so the task never moves a still arm."""
     nominal_deg: list[float] = field(default_factory=lambda: [0.0] * 7)
     gain: float = 1.0
 
@@ -154,13 +156,21 @@ class GamepadTeleop:
     the twist (docs/meshcat.md, Teleoperation: the mapping), with a radial
     ``deadzone``, up to ``max_speed_mm_s`` and ``max_angular_speed``
     (rad/s; null: frm_ctrl's v_m and v_m / k_pr). One unchanged reading
-    drives for at most ``max_unchanged_s``."""
+    drives for at most ``max_unchanged_s`` (null: 3 s in simulation,
+    HARDWARE_MAX_UNCHANGED_S on the real arm, where a page that froze with
+    a stick held moves the hand at most that long)."""
     frame: str = "world"
     deadzone: float = 0.1
     deadman: bool = True
     max_speed_mm_s: float | None = None
     max_angular_speed: float | None = None
-    max_unchanged_s: float = 3.0
+    max_unchanged_s: float | None = None
+
+
+# How long one unchanged reading of the pad drives (s), in simulation and on
+# the real arm.
+SIMULATION_MAX_UNCHANGED_S = 3.0
+HARDWARE_MAX_UNCHANGED_S = 0.5
 
 
 # The world around the arm: obstacles (tagged union Obstacle.shape).

@@ -26,7 +26,7 @@ from pa10drake.frames import frame_from_transform
 from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, NUM_JOINTS, POSITION_LIMITS, Pa10Model, MakePa10Model)
 from pa10drake.scenario import (
-    Box, CollisionParams, Cylinder, DynamicArm, ElbowSwing, ForceSensor,
+    HARDWARE_MAX_UNCHANGED_S, SIMULATION_MAX_UNCHANGED_S, Box, CollisionParams, Cylinder, DynamicArm, ElbowSwing, ForceSensor,
     GamepadTeleop, HardwareArm, JointTeleop, JointVelocities, KinematicArm,
     LoadScenario, Posture, PoseTeleop, PressAndSlide, Scenario, Sphere,
     Waypoints)
@@ -343,12 +343,13 @@ def _add_joint_task(builder, config, scenario, model, meshcat
             return JointTaskPorts(slider, slider.GetOutputPort("out"),
                                   slider.GetInputPort("th"))
         if isinstance(config, Posture):
+            # The real arm starts wherever it was left: its posture task
+            # holds that posture, so it never moves a still arm.
             task = builder.AddSystem(PostureTask(
-                nominal=np.deg2rad(config.nominal_deg), gain=config.gain))
+                nominal=np.deg2rad(config.nominal_deg), gain=config.gain,
+                nominal_from_start=isinstance(scenario.arm, HardwareArm)))
         elif isinstance(config, ElbowSwing):
             task = builder.AddSystem(ElbowSwivel(
-                center=ElbowSwivel.SwivelAngle(scenario.initial_positions(),
-                                               model.plant),
                 amplitude=np.deg2rad(config.amplitude_deg),
                 period=config.period, gain=config.gain, plant=model.plant))
         else:
@@ -398,7 +399,7 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
                                    else config.max_angular_speed),
                 lookahead=limits.k_pv, deadzone=config.deadzone,
                 deadman=config.deadman, control_frame=config.frame,
-                max_unchanged_s=config.max_unchanged_s))
+                max_unchanged_s=MaxUnchangedSeconds(scenario)))
             return TargetPorts(pad, pad.GetOutputPort("frame"), None,
                                pad.GetInputPort("cur_frm"))
         if not isinstance(config, Waypoints):
@@ -409,6 +410,16 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
             period=scenario.time_step))
         return TargetPorts(move, move.GetOutputPort("frame"),
                            move.GetInputPort("state"))
+
+
+def MaxUnchangedSeconds(scenario: Scenario) -> float:
+    """How long one unchanged reading of the scenario's gamepad drives (s):
+    its max_unchanged_s, by default shorter on the real arm."""
+    value = scenario.target.max_unchanged_s
+    if value is not None:
+        return value
+    return (HARDWARE_MAX_UNCHANGED_S if isinstance(scenario.arm, HardwareArm)
+            else SIMULATION_MAX_UNCHANGED_S)
 
 
 def _slider_ranges(scenario, model) -> list:

@@ -19,8 +19,8 @@ _MAX_SPEED, _MAX_ANGULAR_SPEED, _MAX_ACCEL, _MAX_ANGULAR_ACCEL = 24, 25, 26, 27
 _APPROACH_AXIS, _APPROACH_SIGN, _APPROACH_SPEED, _CONTACT_N = 28, 29, 30, 31
 _PARAMS = 32
 # The task's phase (the ``phase`` output), in words for the terminal.
-WAITING, APPROACHING, RUNNING, HOLDING, NO_CONTACT, RETRACTING, RETRACTED = \
-    range(7)
+(WAITING, APPROACHING, RUNNING, HOLDING, NO_CONTACT, RETRACTING, RETRACTED,
+ ENDED) = range(8)
 PHASE_WORDS = {
     WAITING: "waits for the sensor's readings to be OK; the arm holds",
     APPROACHING: "approaching the surface along {axis} (at most {max:g} mm)",
@@ -28,7 +28,8 @@ PHASE_WORDS = {
     HOLDING: "holds while the sensor's readings are not OK",
     NO_CONTACT: "no contact within {max:g} mm; the arm holds",
     RETRACTING: "backing off {retract:g} mm along the pressing axis",
-    RETRACTED: "backed off; done",
+    RETRACTED: "backed off {retract:g} mm; done",
+    ENDED: "done (nothing pressed, nothing to back off)",
 }
 # The end parameters' layout: the approach's limit (mm), the back-off's
 # length (mm) and speed (mm/s).
@@ -101,12 +102,12 @@ class AdmittanceController(LeafSystem):
 
     ``phase`` (1) says where the task is: WAITING (no OK reading yet: the
     loop has not started), APPROACHING, RUNNING, HOLDING (the reading is
-    not OK: ``vel`` zero), NO_CONTACT, RETRACTING, RETRACTED
+    not OK: ``vel`` zero), NO_CONTACT, RETRACTING, RETRACTED, ENDED
     (PHASE_WORDS). ``retract(context)`` ends the task: the tool backs off
     ``retract_mm`` against the pressing direction at ``retract_speed``
     (mm/s; default the approach speed), the force no longer followed, then
-    ``vel`` is zero (RETRACTED at once if the loop never started or there
-    is no pressing axis).
+    ``vel`` is zero (RETRACTED); ENDED at once, ``vel`` zero, if the loop
+    never started, there is no pressing axis or ``retract_mm`` is 0.
 
     Masses (kg, kg·m²), dampings (N·s/m, N·m·s/rad), stiffnesses (N/m,
     N·m/rad), the reference (N, N·m) and the caps (mm/s, rad/s, mm/s²,
@@ -269,14 +270,14 @@ class AdmittanceController(LeafSystem):
         """Ends the task in ``context``: the tool backs off ``retract_mm``
         from where it is against the pressing direction, then holds."""
         phase = context.get_mutable_discrete_state(self._phase)
-        if phase[_PHASE] in (RETRACTING, RETRACTED):
+        if phase[_PHASE] in (RETRACTING, RETRACTED, ENDED):
             return
         params = context.get_numeric_parameter(self._params).get_value()
         end = context.get_numeric_parameter(self._end_params).get_value()
         memory = context.get_discrete_state(self._groups[0]).get_value()
         if params[_APPROACH_AXIS] < 0 or not memory[18] or \
                 end[_RETRACT] == 0:
-            phase[_PHASE] = RETRACTED
+            phase[_PHASE] = ENDED
             context.get_mutable_discrete_state(self._groups[2]).SetZero()
             return
         phase[_PHASE] = RETRACTING
@@ -305,7 +306,7 @@ class AdmittanceController(LeafSystem):
     def _update(self, context, discrete_state):
         phase = discrete_state.get_mutable_value(self._phase)
         vel = discrete_state.get_mutable_value(self._groups[2])
-        if phase[_PHASE] in (NO_CONTACT, RETRACTED):
+        if phase[_PHASE] in (NO_CONTACT, RETRACTED, ENDED):
             vel[:] = 0.0
             return EventStatus.Succeeded()
         params = context.get_numeric_parameter(self._params).get_value()

@@ -3,7 +3,7 @@
 import numpy as np
 
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import LeafSystem
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from pa10drake.pa10 import (
     BASE_FRAME_NAME, NUM_JOINTS, VELOCITY_LIMITS, MakePa10Plant)
@@ -73,17 +73,21 @@ class ElbowSwivel(LeafSystem):
     speed limits. Fed through j_jacob to the mixer's joint rows with jinv's
     strict priority, only its null-space part (the arm's self-motion) acts:
     the elbow swings while the hand holds still. ``plant`` (e.g. a
-    Pa10Model's) defaults to a PA10 of its own.
+    Pa10Model's) defaults to a PA10 of its own. ψ_center is discrete
+    state: ``center``, or with ``center=None`` ψ(th) when the simulation
+    is initialized (on the real arm, where the driver reports it), so the
+    swing starts from the arm's posture.
     """
 
-    def __init__(self, *, center, amplitude=np.deg2rad(45.0), period=8.0,
-                 gain=2.0, plant=None):
+    def __init__(self, *, center=None, amplitude=np.deg2rad(45.0),
+                 period=8.0, gain=2.0, plant=None):
         super().__init__()
         self.set_name("elbow")
         if not (period > 0 and gain > 0 and np.isfinite(amplitude)):
             raise ValueError("elbow: period and gain must be > 0 and the "
                              "amplitude finite")
-        self._center = float(center)
+        self._center_index = self.DeclareDiscreteState(BasicVector(
+            [0.0 if center is None else float(center)]))
         self._amplitude = float(amplitude)
         self._omega = 2 * np.pi / float(period)
         self._gain = float(gain)
@@ -95,6 +99,8 @@ class ElbowSwivel(LeafSystem):
             plant.GetBodyByName(_ELBOW_BODY).body_frame().index(),
             plant.GetBodyByName(_WRIST_BODY).body_frame().index()]
         self._th = self.DeclareVectorInputPort("th", NUM_JOINTS)
+        if center is None:
+            self.DeclareInitializationDiscreteUpdateEvent(self._start_here)
         # Neither the CacheEntry nor a callable referring to self is kept:
         # either would keep this system alive forever (see
         # WeakValueProducer); the index is.
@@ -104,7 +110,7 @@ class ElbowSwivel(LeafSystem):
             "vel", NUM_JOINTS, self._calc_vel,
             prerequisites_of_calc={
                 self.input_port_ticket(self._th.get_index()),
-                self.time_ticket()})
+                self.time_ticket(), self.xd_ticket()})
         self._swivel = self.DeclareVectorOutputPort(
             "swivel", 1, self._calc_swivel,
             prerequisites_of_calc={
@@ -123,8 +129,17 @@ class ElbowSwivel(LeafSystem):
             for body in (_ELBOW_BODY, _WRIST_BODY))
         return float(_swivel_and_gradient(e, w)[0])
 
-    def reference(self, t) -> float:
-        return self._center + self._amplitude * np.sin(self._omega * t)
+    def reference(self, context) -> float:
+        """ψ_ref (rad) at the time of ``context``."""
+        center = context.get_discrete_state(self._center_index)[0]
+        return center + self._amplitude * np.sin(
+            self._omega * context.get_time())
+
+    def _start_here(self, context, discrete_state):
+        _, _, e, w = self._points(context)
+        discrete_state.get_mutable_vector(self._center_index).SetAtIndex(
+            0, _swivel_and_gradient(e, w)[0])
+        return EventStatus.Succeeded()
 
     def _points(self, context):
         """The plant Context at th, the base, elbow and wrist frames, and the
@@ -150,7 +165,7 @@ class ElbowSwivel(LeafSystem):
             base, base) for frame in (elbow, wrist))
         g = dpsi_de @ J_e + dpsi_dw @ J_w
         t = context.get_time()
-        error = np.angle(np.exp(1j * (self.reference(t) - psi)))
+        error = np.angle(np.exp(1j * (self.reference(context) - psi)))
         rate = (self._amplitude * self._omega * np.cos(self._omega * t)
                 + self._gain * error)
         norm_sq = g @ g
