@@ -1,41 +1,90 @@
 #!/usr/bin/env python3
 """Does the hardware diagram hold real time? Runs `pa10drake driver
---emulate` and `pa10drake hw` (the default tour, looped) for 60 s inside a
-network namespace of its own, and prints what both report: the diagram's
-real-time rate and late steps (a step more than one command period behind
-the wall clock), the driver's late ticks and commands accepted."""
+--emulate` and `pa10drake hw` for 60 s inside a network namespace of its
+own, for two cases, and prints what both report: the diagram's real-time
+rate and late steps (a step more than one command period behind the wall
+clock), the driver's late ticks and commands accepted.
+
+* tour: the default tour, looped (no sensor, no force loop);
+* force: press and slide on the real arm (diagrams/hardware_press.yaml)
+  with the emulated wrist sensor process (`pa10drake ft-sensor`, 1 kHz of
+  lcmt_force_torque) beside it: the force loop (ft_receiver, ft_cond,
+  force_stop, force_ctrl) in every 1 ms step.
+
+Three processes on a machine of two cores: run it on a quiet one."""
 
 import argparse
+import platform
+import re
 import subprocess
 import sys
 import tempfile
+from importlib import metadata
 from pathlib import Path
 
+ROOT = Path(__file__).resolve().parent.parent
 TOUR = """
 arm: !HardwareArm {}
 target: !Waypoints {loop: true}
 duration: %(duration)s
 """
+PRESS = ROOT / "diagrams" / "hardware_press.yaml"
+PRESS_START = "0 45 0 100 0 35 0"
+CASES = ("tour", "force")
+
+
+def run_case(case, duration, tmp):
+    """The two (three) processes' output lines for ``case``."""
+    cli = f"{sys.executable} -m pa10drake.cli"
+    driver = f"{cli} driver --emulate --duration {duration + 8}"
+    if case == "tour":
+        scenario = Path(tmp) / "loop.yaml"
+        scenario.write_text(TOUR % {"duration": duration})
+        sensor = ""
+    else:
+        scenario = PRESS
+        driver += f" --initial-positions-deg {PRESS_START}"
+        sensor = (f"{cli} ft-sensor {scenario} --duration {duration + 8} "
+                  f"> /dev/null & ")
+    script = (
+        "ip link set lo up && ip route add 224.0.0.0/4 dev lo && "
+        f"{driver} & {sensor}"
+        f"sleep 1; {cli} hw {scenario} --no-meshcat --duration {duration}; "
+        "kill %1 %2 2>/dev/null; wait")
+    result = subprocess.run(["unshare", "-n", "sh", "-c", script],
+                            capture_output=True, text=True)
+    return result.returncode, (result.stdout + result.stderr).splitlines()
 
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--duration", type=float, default=60.0)
+    parser.add_argument("--case", choices=CASES, action="append",
+                        help="run only this case (repeatable; default both)")
     args = parser.parse_args()
+    print(f"Drake {metadata.version('drake')}, Python "
+          f"{platform.python_version()}, {args.duration:g} s per case")
+    summary = []
+    returncode = 0
     with tempfile.TemporaryDirectory() as tmp:
-        scenario = Path(tmp) / "loop.yaml"
-        scenario.write_text(TOUR % {"duration": args.duration})
-        cli = f"{sys.executable} -m pa10drake.cli"
-        script = (
-            "ip link set lo up && ip route add 224.0.0.0/4 dev lo && "
-            f"{cli} driver --emulate --duration {args.duration + 6} & "
-            f"sleep 1; {cli} hw {scenario} --no-meshcat; wait")
-        result = subprocess.run(["unshare", "-n", "sh", "-c", script],
-                                capture_output=True, text=True)
-    for line in (result.stdout + result.stderr).splitlines():
-        if any(word in line for word in ("real time", "late", "stopped")):
-            print(line)
-    return result.returncode
+        for case in args.case or CASES:
+            code, lines = run_case(case, args.duration, tmp)
+            returncode = returncode or code
+            print(f"== {case}")
+            for line in lines:
+                if any(word in line for word in ("real time", "late",
+                                                 "stopped", "Error")):
+                    print("  " + line.strip())
+            text = "\n".join(lines)
+            rate = re.search(r"\(([\d.]+)× real time\)", text)
+            late = re.search(r"behind real time\): (\d+) of (\d+)", text)
+            summary.append((case, rate.group(1) if rate else "?",
+                            f"{late.group(1)} of {late.group(2)}"
+                            if late else "?"))
+    print(f"{'case':8} {'rate':>6}  late steps")
+    for case, rate, late in summary:
+        print(f"{case:8} {rate:>5}×  {late}")
+    return returncode
 
 
 if __name__ == "__main__":

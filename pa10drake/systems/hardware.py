@@ -1,17 +1,65 @@
 """pa10vel: the real PA10 through its driver process, over LCM."""
 
+import functools
 import secrets
 
+from pydrake.common.value import AbstractValue
 from pydrake.lcm import DrakeLcm
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.lcm import (
-    LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem)
+    LcmInterfaceSystem, LcmPublisherSystem, LcmSubscriberSystem,
+    SerializerInterface)
 
 from pa10drake.driver.driver import COMMAND_CHANNEL, STATUS_CHANNEL
 from pa10drake.lcmtypes import lcmt_pa10_command, lcmt_pa10_status
 from pa10drake.scenario import DEFAULT_LCM_URL
 from pa10drake.systems.hardware_command_sender import Pa10CommandSender
 from pa10drake.systems.hardware_status_receiver import Pa10StatusReceiver
+
+
+@functools.cache
+def _shared(lcm_type):
+    """``lcm_type`` whose instances are copied by sharing them."""
+    return type(lcm_type.__name__, (lcm_type,), {
+        "__slots__": (), "__module__": __name__,
+        "__deepcopy__": lambda self, memo: self,
+        "__doc__": f"A decoded {lcm_type.__name__}, never changed: a copy "
+                   f"is the same object."})
+
+
+class SharedMessageSerializer(SerializerInterface):
+    """Decodes Python ``lcm_type`` messages for an LcmSubscriberSystem into
+    values that are copied by sharing, not by ``copy.deepcopy``.
+
+    pydrake holds a Python message in a Context as a Python object and
+    copies it with ``copy.deepcopy`` wherever Drake copies a value: the
+    subscriber's update copies its state in and out, its output port copies
+    the message out, about 60 µs for an lcmt_pa10_status at every message
+    (docs/benchmarks.md). A decoded message is never changed (its arrays
+    are tuples), so here every copy is the message itself: instances of a
+    subclass of ``lcm_type`` (``isinstance`` holds, every field reads the
+    same) whose ``__deepcopy__`` returns them. Do not assign to a field of
+    a message read from the port: every copy would see it.
+    """
+
+    def __init__(self, lcm_type):
+        SerializerInterface.__init__(self)
+        self._lcm_type = lcm_type
+        self._shared_type = _shared(lcm_type)
+
+    def __repr__(self):
+        return f"SharedMessageSerializer({self._lcm_type.__name__})"
+
+    def CreateDefaultValue(self):
+        return AbstractValue.Make(self._shared_type())
+
+    def Deserialize(self, buffer, abstract_value):
+        message = self._lcm_type.decode(buffer)
+        message.__class__ = self._shared_type
+        abstract_value.set_value(message)
+
+    def Serialize(self, abstract_value):
+        return abstract_value.get_value().encode()
 
 
 class Pa10Hardware(Diagram):
@@ -32,10 +80,11 @@ class Pa10Hardware(Diagram):
     process (``pa10drake driver``) owns the 1 ms loop and all safety.
     Inside: an LcmInterfaceSystem (polled at every simulator step, so status
     is drained at least every ``poll_period`` = 1 ms), a subscriber to
-    ``PA10_STATUS`` that on ``Simulator.Initialize()`` waits up to
-    ``wait_timeout`` seconds for the first status (else RuntimeError), the
-    status receiver (``th``: latched measured angles; the driver's speed
-    limits; readiness: ``ready`` is 1 while commands go out), the command
+    ``PA10_STATUS`` (messages decoded by SharedMessageSerializer) that on
+    ``Simulator.Initialize()`` waits up to ``wait_timeout`` seconds for the
+    first status (else RuntimeError), the status receiver (``th``: latched
+    measured angles; the driver's speed limits; readiness: ``ready`` is 1
+    while commands go out), the command
     sender (checks ``vel`` against the driver's limits, zero unless ready;
     ``scaled`` is 1 when ``vel`` was scaled into them) and a publisher of
     ``PA10_COMMAND`` every ``command_period`` (default 5 ms).
@@ -62,9 +111,9 @@ class Pa10Hardware(Diagram):
         interface = builder.AddNamedSystem(
             "lcm", LcmInterfaceSystem(self._lcm))
         subscriber = builder.AddNamedSystem(
-            "status_subscriber", LcmSubscriberSystem.Make(
-                STATUS_CHANNEL, lcmt_pa10_status, interface,
-                use_cpp_serializer=False,
+            "status_subscriber", LcmSubscriberSystem(
+                STATUS_CHANNEL, SharedMessageSerializer(lcmt_pa10_status),
+                interface,
                 wait_for_message_on_initialization_timeout=wait_timeout))
         receiver = builder.AddSystem(Pa10StatusReceiver(
             session_id=self._session_id, poll_period=poll_period,
