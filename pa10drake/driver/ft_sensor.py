@@ -66,6 +66,7 @@ from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import AddPa10, FLANGE_FRAME_NAME, NUM_JOINTS
 from pa10drake.scenario import (
     DEFAULT_LCM_URL, Box, ForceSensor, HardwareArm, LoadScenario)
+from pa10drake.systems.wrench_sensor import cross
 
 GRAVITY = 9.81  # m/s², along world -z
 DEFAULT_RATE_HZ = 1000.0
@@ -97,24 +98,29 @@ class ContactPlane:
     half_extents: np.ndarray
     thickness: float
 
+    def __post_init__(self):
+        # The pose as numpy arrays: depth() runs at every reading, and
+        # pydrake's RigidTransform products cost tens of µs each.
+        object.__setattr__(self, "_R_WP", self.X_WP.rotation().matrix())
+        object.__setattr__(self, "_p_WP", self.X_WP.translation().copy())
+
     @property
     def height(self) -> float:
         """The face centre's height in the world (m)."""
-        return float(self.X_WP.translation()[2])
+        return float(self._p_WP[2])
 
     @property
     def normal_W(self) -> np.ndarray:
-        # From matrix(), a copy: pydrake's col() is a view that does not
-        # keep its RotationMatrix alive.
-        return self.X_WP.rotation().matrix()[:, 2]
+        return self._R_WP[:, 2].copy()
 
     def depth(self, p_WT) -> float:
         """How far (m) the point ``p_WT`` is below the face, inside the box;
         0 when it is above the face, beside it or past the bottom face."""
-        p_PT = self.X_WP.inverse() @ np.asarray(p_WT, dtype=float)
+        p_PT = (np.asarray(p_WT, dtype=float) - self._p_WP) @ self._R_WP
         depth = -p_PT[2]
         if (0.0 < depth <= self.thickness
-                and np.all(np.abs(p_PT[:2]) <= self.half_extents)):
+                and abs(p_PT[0]) <= self.half_extents[0]
+                and abs(p_PT[1]) <= self.half_extents[1]):
             return float(depth)
         return 0.0
 
@@ -185,7 +191,8 @@ class EmulatedFtSensor:
         except ValueError as e:
             raise ValueError(f"scenario: base_in_world: {e}") from None
         try:
-            self._X_ST = tool.transform()
+            # The tool point in the sensor (flange) frame, m.
+            self._p_ST = tool.transform().translation().copy()
         except ValueError as e:
             raise ValueError(f"scenario: tool: {e}") from None
         self.contact_planes = ContactPlanes(scenario.obstacles)
@@ -206,8 +213,9 @@ class EmulatedFtSensor:
         contact's damping its rate of penetration."""
         plant, context = self._plant, self._plant_context
         plant.SetPositions(context, np.asarray(q, dtype=float))
-        X_WS = self._flange.CalcPoseInWorld(context)
-        p_WT = X_WS @ self._X_ST.translation()
+        X_WS = self._flange.CalcPoseInWorld(context).GetAsMatrix34()
+        R_WS = X_WS[:, :3]
+        p_WT = R_WS @ self._p_ST + X_WS[:, 3]
         F_contact_W = np.zeros(3)
         for plane in self.contact_planes:
             depth = plane.depth(p_WT)
@@ -217,12 +225,11 @@ class EmulatedFtSensor:
             if self._damping > 0.0 and v is not None:
                 magnitude += self._damping * self._penetration_rate(plane, v)
             F_contact_W += max(magnitude, 0.0) * plane.normal_W
-        R_SW = X_WS.rotation().inverse()
-        F_contact_S = R_SW @ F_contact_W
-        weight_S = R_SW @ self._weight_W
+        # Row vector times R_WS: R_WS^T times the vector, from W to S.
+        F_contact_S = F_contact_W @ R_WS
+        weight_S = self._weight_W @ R_WS
         force = F_contact_S + weight_S
-        torque = (np.cross(self._X_ST.translation(), F_contact_S)
-                  + np.cross(self._p_SC, weight_S))
+        torque = cross(self._p_ST, F_contact_S) + cross(self._p_SC, weight_S)
         return np.concatenate([force, torque]) + self.bias
 
     def reading(self, q, v=None) -> np.ndarray:
@@ -236,7 +243,7 @@ class EmulatedFtSensor:
         plant, context = self._plant, self._plant_context
         J_WT = plant.CalcJacobianTranslationalVelocity(
             context, JacobianWrtVariable.kV, self._flange,
-            self._X_ST.translation(), plant.world_frame(),
+            self._p_ST, plant.world_frame(),
             plant.world_frame())
         return -float(plane.normal_W @ (J_WT @ np.asarray(v, dtype=float)))
 
