@@ -53,7 +53,9 @@ def _import_module(module_name, what):
         if e.name is not None and (module_name == e.name
                                    or module_name.startswith(e.name + ".")):
             raise BackendSpecError(
-                f"{what}: no module named {e.name!r} on the Python path"
+                f"{what}: no module named {e.name!r} on the Python path (the "
+                f"pa10drake command does not look in the current directory: "
+                f"install the module or put its directory in PYTHONPATH)"
             ) from None
         raise BackendStartError(f"{what}: importing {module_name} failed: "
                                 f"{type(e).__name__}: {e}") from e
