@@ -8,6 +8,7 @@ helpers), skipped with the reason where one cannot be made."""
 
 import json
 import os
+import signal
 import subprocess
 import sys
 from pathlib import Path
@@ -120,7 +121,7 @@ def test_a_registered_backend_is_listed_and_runs_by_name(tmp_path):
       "0", "0", "0", "0", "0"],
      "--initial-positions-deg applies only to --emulate"),
     (["--emulate", "--backend", "emulator"], "not allowed with argument"),
-    ([], "choose the arm: --emulate"),
+    ([], "choose the arm: --emulate (the emulated PA10; no vendor backend"),
 ])
 def test_bad_backend_values_exit_2_naming_what_was_wrong(args, words):
     result = driver(*args, "--lcm-url", "memq://", "--duration", "0.1")
@@ -290,3 +291,31 @@ def test_an_injected_fault_latches_and_both_processes_say_it(tmp_path, how):
     assert any(any(v) for v in before)
     assert len(after) > 1000  # the driver went on writing, for seconds
     assert not any(any(v) for v in after)
+
+
+@pytest.mark.parametrize("signal_name", ["SIGINT", "SIGTERM"])
+def test_a_signal_stops_a_plugged_in_backend_cleanly(tmp_path, signal_name):
+    record = tmp_path / "record.json"
+    env = dict(os.environ, PYTHONPATH=str(TESTS))
+    process = subprocess.Popen(
+        DRIVER + ["--backend", "backends_for_tests:FirstOrderServo",
+                  "--backend-option", f"record={record}", "--lcm-url",
+                  "memq://"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        cwd=REPO)
+    started = process.stdout.readline()
+    assert "backend backends_for_tests:FirstOrderServo on memq://" in started
+    process.send_signal(getattr(signal, signal_name))
+    out, err = process.communicate(timeout=30)
+    assert process.returncode == 0, err
+    assert f"stopped ({signal_name})" in out
+    assert json.loads(record.read_text())["writes"]  # close() ran
+
+
+def test_realtime_priority_applies_to_the_checks_too():
+    result = driver("--check-backend", "backends_for_tests:FirstOrderServo",
+                    "--check-ticks", "100", "--realtime-priority", "10")
+    if result.returncode == 1 and \
+            "cannot set SCHED_FIFO priority 10" in result.stderr:
+        pytest.skip("no privilege for SCHED_FIFO here: " + result.stderr)
+    assert result.returncode == 0, result.stdout + result.stderr

@@ -4,7 +4,11 @@ command validation, sessions, a clean stop on SIGINT/SIGTERM).
 
 The arm is a pluggable ``Pa10Backend``. Only the emulator (``EmulatedPa10``)
 is shipped: the vendor's commercial 1 ms library is not available here. Run
-it with ``pa10drake driver --emulate`` (``pa10drake.driver.main``).
+it with ``pa10drake driver --emulate`` (``pa10drake.driver.main``), and an
+owner's backend with ``--backend MODULE:CLASS|NAME`` (``plugins``: the
+entry-point group ``pa10drake.backends``), checked against the contract with
+``--check-backend`` (``conformance``); docs/real_arm.md, "Writing a
+backend", is the contract in words.
 """
 
 from pa10drake.driver.backend import BackendFault, JointReading, Pa10Backend

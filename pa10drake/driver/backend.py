@@ -33,9 +33,12 @@ class Pa10Backend(abc.ABC):
     library, Life Robotics' PA-10 high-speed control software. That library
     is commercial and not available here, so no vendor backend is shipped:
     the project ships only ``EmulatedPa10`` (pa10drake.driver.emulator),
-    which simulates the arm's servo. A vendor backend would subclass this
-    class and raise ``BackendFault`` (or report ``JointReading.fault``) on
-    any error of the arm's controller.
+    which simulates the arm's servo. A vendor backend subclasses this class
+    and raises ``BackendFault`` (or reports ``JointReading.fault``) on any
+    error of the arm's controller; ``pa10drake driver --backend
+    MODULE:CLASS`` runs it, ``--check-backend`` checks it against this
+    contract, and docs/real_arm.md ("Writing a backend") gives the units,
+    signs, call order and timing budget.
     """
 
     @property

@@ -132,8 +132,10 @@ def _usage_errors(args):
     errors = []
     if not (args.emulate or args.backend or args.list_backends
             or args.check_backend):
-        errors.append("choose the arm: --emulate (the emulated PA10) or "
-                      "--backend MODULE:CLASS|NAME (--list-backends lists "
+        errors.append("choose the arm: --emulate (the emulated PA10; no "
+                      "vendor backend ships with pa10drake, the vendor's "
+                      "1 ms library being commercial) or --backend "
+                      "MODULE:CLASS|NAME for yours (--list-backends lists "
                       "the registered ones)")
     if args.initial_positions_deg is not None and not args.emulate:
         errors.append("--initial-positions-deg applies only to --emulate "
@@ -309,6 +311,13 @@ def _drive(args, lc, backend, words) -> int:
     return 0
 
 
+def _usage_error(parser, message) -> int:
+    """Prints the usage and what was wrong, as argparse does; returns 2."""
+    parser.print_usage(sys.stderr)
+    print(f"{_PROG}: error: {message}", file=sys.stderr)
+    return 2
+
+
 def main(argv=None) -> int:
     """Runs the driver (or lists or checks backends); returns the process
     exit code."""
@@ -316,7 +325,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     errors = _usage_errors(args)
     if errors:
-        parser.error("; ".join(errors))
+        return _usage_error(parser, "; ".join(errors))
     if args.list_backends:
         return _list_backends()
     try:
@@ -341,12 +350,12 @@ def main(argv=None) -> int:
                     if args.initial_positions_deg is not None
                     else DEFAULT_INITIAL_POSITIONS_DEG))
             except ValueError as e:
-                parser.error(str(e))
+                return _usage_error(parser, str(e))
             return _drive(args, lc, backend, "emulated PA10")
         backend = _make_backend(args.backend, options)
         return _drive(args, lc, backend, _backend_words(args.backend))
     except BackendSpecError as e:
-        parser.error(str(e))
+        return _usage_error(parser, str(e))
     except BackendStartError as e:
         print(f"{_PROG}: {e}", file=sys.stderr)
         return 1
