@@ -212,7 +212,7 @@ class _ForceEvents:
         if self._task is not None:
             phase = self._task.phase(self._task_context)
             if phase != self._phase:
-                print(f"t = {t:.3f} s: press and slide "
+                print(f"t = {t:.3f} s: press and slide: "
                       f"{self._task.PhaseText(self._task_context)}",
                       flush=True)
                 self._phase = phase

@@ -63,7 +63,7 @@ def test_press_and_slide_with_no_sensor_holds_the_arm_and_says_why(tmp_path):
     assert moved_mm < 1.0
     assert turned_deg < 0.1
     assert "force sensor reading stale" in out
-    assert "press and slide waits for the sensor's readings to be OK" in out
+    assert "press and slide: waits for the sensor's readings to be OK" in out
     # Nothing was pressed, so nothing is backed off.
     assert "done (nothing pressed, nothing to back off)" in out
 

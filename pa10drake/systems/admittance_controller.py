@@ -24,7 +24,7 @@ _PARAMS = 32
 PHASE_WORDS = {
     WAITING: "waits for the sensor's readings to be OK; the arm holds",
     APPROACHING: "approaching the surface along {axis} (at most {max:g} mm)",
-    RUNNING: "the force loop runs",
+    RUNNING: "pressing; the force loop runs",
     HOLDING: "holds while the sensor's readings are not OK",
     NO_CONTACT: "no contact within {max:g} mm; the arm holds",
     RETRACTING: "backing off {retract:g} mm along the pressing axis",
@@ -269,9 +269,10 @@ class AdmittanceController(LeafSystem):
     def retract(self, context) -> None:
         """Ends the task in ``context``: the tool backs off ``retract_mm``
         from where it is against the pressing direction, then holds."""
-        phase = context.get_mutable_discrete_state(self._phase)
-        if phase[_PHASE] in (RETRACTING, RETRACTED, ENDED):
+        if self.phase(context) in (RETRACTING, RETRACTED, ENDED):
             return
+        phase = context.get_mutable_discrete_state(
+            self._phase).get_mutable_value()
         params = context.get_numeric_parameter(self._params).get_value()
         end = context.get_numeric_parameter(self._end_params).get_value()
         memory = context.get_discrete_state(self._groups[0]).get_value()
