@@ -70,9 +70,9 @@ class PadSession:
     injected pad, and a record of (wall clock, frm_ctrl's hand speed, mm/s)
     at every step."""
 
-    def __init__(self, page):
+    def __init__(self, page, text=SOONER):
         self.meshcat = Meshcat()
-        self.diagram = MakeRmrcDiagram(LoadScenario(SCENARIO, text=SOONER),
+        self.diagram = MakeRmrcDiagram(LoadScenario(SCENARIO, text=text),
                                        self.meshcat, log=True)
         self.simulator = Simulator(self.diagram)
         self.target = self.diagram.GetSubsystemByName("gamepad")
@@ -240,6 +240,34 @@ def test_stop_button_an_unchanging_page_and_a_closed_page_hold_the_hand(
     session.run_for(0.5)
     held, _ = hand_motion(session.log(), closed_at, session.time())
     assert np.abs(held).max() < 0.05
+
+
+def test_the_pad_keeps_the_orientation_last_commanded_at_the_workspace_edge(
+        browser_page):
+    # Full +x for 4 s, no rotation asked: from x = 955 mm past the reach,
+    # where the least squares gives up orientation for position (the arm
+    # stretched). The target keeps the start's orientation throughout, and
+    # once the stick is centred the tool turns back to it (slowly, the arm
+    # stretched: to a tenth of the worst in 5 s).
+    session = PadSession(browser_page, text="{target: !GamepadTeleop "
+                                            "{max_unchanged_s: 10.0}}")
+    session.run_for(1.0)
+    connect_pad(session.page)
+    set_pad(session.page, axes={LEFT_Y: -1.0}, buttons={LEFT_BUMPER: 1.0})
+    session.run_for(4.0)
+    set_pad(session.page, axes={LEFT_Y: 0.0})
+    session.run_for(5.0)
+    log = session.log()
+    T = log["target"][:, :9].reshape(-1, 3, 3)
+    np.testing.assert_allclose(T, T[:1].repeat(len(T), axis=0), atol=1e-9)
+    R = log["frame"][:, :9].reshape(-1, 3, 3)
+    turned = np.rad2deg(np.arccos(np.clip(
+        (np.trace(R @ R[0].T, axis1=1, axis2=2) - 1) / 2, -1, 1)))
+    x = log["frame"][:, 9]
+    print(f"pushed {x.max() - x[0]:.0f} mm along x; the tool turned "
+          f"{turned.max():.2f}° at most, {turned[-1]:.2f}° at the end")
+    assert x.max() - x[0] > 300.0
+    assert turned[-1] < 0.15 * turned.max()
 
 
 def test_an_unplugged_pad_holds_the_hand(browser_page):

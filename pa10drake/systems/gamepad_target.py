@@ -47,16 +47,18 @@ FRAMES = ("world", "tool")
 
 # The discrete state: [status, tool frame (0/1), frame button held (0/1),
 # the latched status (STOPPED, UNCHANGED or 0), time of the last change,
-# capturing (0/1: stopped, the target is the hand itself until it comes to
-# rest), the time the hand was last seen moving, the twist (6: mm/s, rad/s,
-# in the control frame), the hold frame (12: the pose held; while driving
-# its rotation is the orientation last commanded; while capturing, the hand
-# at the last poll), the last reading (NUM_AXES + NUM_BUTTONS)].
-_STATUS, _TOOL, _FRAME_HELD, _LATCHED, _CHANGED, _CAPTURING, _MOVED = \
-    range(7)
-_TWIST = slice(7, 13)
-_HOLD = slice(13, 25)
-_READING = slice(25, 25 + NUM_AXES + NUM_BUTTONS)
+# capturing (0/1: stopped, the target follows the hand until it comes to
+# rest), the time the hand was last seen moving, turned (0/1: the pad was
+# turning the hand when it stopped), the twist (6: mm/s, rad/s, in the
+# control frame), the hold frame (12: the pose held, its rotation the
+# orientation last commanded), the hand at the last poll while capturing
+# (12), the last reading (NUM_AXES + NUM_BUTTONS)].
+(_STATUS, _TOOL, _FRAME_HELD, _LATCHED, _CHANGED, _CAPTURING, _MOVED,
+ _TURNED) = range(8)
+_TWIST = slice(8, 14)
+_HOLD = slice(14, 26)
+_LAST = slice(26, 38)
+_READING = slice(38, 38 + NUM_AXES + NUM_BUTTONS)
 
 
 def RadialDeadzone(x, y, deadzone):
@@ -267,23 +269,33 @@ class GamepadTarget(LeafSystem):
             new[_TWIST] = 0.0
             # A stopped hand still coasts (the step under way, a real arm's
             # lag): the target is the hand itself until it comes to rest,
-            # then where it rests.
+            # then where it rests; its orientation the one last commanded
+            # (the hand's, if the pad was turning it).
             if old[_STATUS] == MOVING or old[_CAPTURING]:
                 cur = self._cur_frm.Eval(context)
-                if old[_STATUS] == MOVING or np.abs(
-                        cur - old[_HOLD]).max() > AT_REST:
+                if old[_STATUS] == MOVING:
+                    new[_MOVED] = t
+                    new[_TURNED] = float(np.any(old[_TWIST][3:]))
+                elif np.abs(cur - old[_LAST]).max() > AT_REST:
                     new[_MOVED] = t
                 new[_CAPTURING] = t - new[_MOVED] < REST_S
-                new[_HOLD] = cur
+                new[_LAST] = cur
+                new[_HOLD] = self._held(cur, new)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(
             new)
         return EventStatus.Succeeded()
 
+    @staticmethod
+    def _held(cur, state):
+        """The hand ``cur`` with the orientation last commanded."""
+        return cur if state[_TURNED] else np.r_[state[_HOLD][:9], cur[9:]]
+
     def _calc_frame(self, context, output):
         state = self._state(context)
         if state[_STATUS] != MOVING:
-            output.SetFromVector(self._cur_frm.Eval(context)
-                                 if state[_CAPTURING] else state[_HOLD])
+            output.SetFromVector(
+                self._held(self._cur_frm.Eval(context), state)
+                if state[_CAPTURING] else state[_HOLD])
             return
         cur = self._cur_frm.Eval(context)
         twist = state[_TWIST] * self._lookahead
