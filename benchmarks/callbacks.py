@@ -71,19 +71,16 @@ _nested = []  # per active callback: the time of the callbacks inside it
 def timed(function, key):
     def wrapper(*args, **kwargs):
         _nested.append(0.0)
-        start = time.perf_counter()
+        start = time.thread_time()
         try:
             return function(*args, **kwargs)
         finally:
-            elapsed = time.perf_counter() - start
+            elapsed = time.thread_time() - start
             own_seconds[key] += elapsed - _nested.pop()
             calls[key] += 1
             if _nested:
                 _nested[-1] += elapsed
     return wrapper
-
-
-CALLBACK_PREFIXES = ("_calc", "_update", "_note", "_tick", "_publish")
 
 
 def system_classes():
@@ -97,22 +94,53 @@ def system_classes():
 
 
 def instrument(classes, prefix=""):
+    """Times every private method (callbacks and the helpers they call,
+    each its own time) of ``classes``."""
     for cls in classes:
         for name, member in list(vars(cls).items()):
-            if callable(member) and (name.startswith(CALLBACK_PREFIXES)
-                                     or name == "_eval"):
+            if inspect.isfunction(member) and name.startswith("_") and \
+                    not name.startswith("__"):
                 setattr(cls, name, timed(member,
                                          f"{prefix}{cls.__name__}.{name}"))
 
 
 def instrument_framework():
-    """The LCM messages' Python serializer and copy.deepcopy (a Python
+    """The LCM messages' Python serializers and copy.deepcopy (a Python
     value in a Context, an output port or an update is copied with it)."""
-    serializer = systems_lcm.PySerializer
-    for name in ("Deserialize", "Serialize"):
-        setattr(serializer, name, timed(getattr(serializer, name),
-                                        f"PySerializer.{name}"))
+    for serializer in systems_lcm.SerializerInterface.__subclasses__():
+        prefix = OUTSIDE if serializer is DriverCommandSerializer else ""
+        for name in ("Deserialize", "Serialize"):
+            setattr(serializer, name, timed(
+                getattr(serializer, name),
+                f"{prefix}{serializer.__name__}.{name}"))
     copy.deepcopy = timed(copy.deepcopy, "copy.deepcopy")
+
+
+class _SharedCommand(lcmt_pa10_command):
+    __slots__ = ()
+
+    def __deepcopy__(self, memo):
+        return self
+
+
+class DriverCommandSerializer(systems_lcm.SerializerInterface):
+    """The emulated driver's commands, decoded once and copied by sharing
+    (the real driver decodes bytes; copy.deepcopy here would be counted
+    as the diagram's)."""
+
+    def __init__(self):
+        systems_lcm.SerializerInterface.__init__(self)
+
+    def CreateDefaultValue(self):
+        return AbstractValue.Make(_SharedCommand())
+
+    def Deserialize(self, buffer, abstract_value):
+        command = lcmt_pa10_command.decode(buffer)
+        command.__class__ = _SharedCommand
+        abstract_value.set_value(command)
+
+    def Serialize(self, abstract_value):
+        return abstract_value.get_value().encode()
 
 
 class EmulatedDriver(LeafSystem):
@@ -193,9 +221,8 @@ def make_hardware(case):
     builder.AddSystem(MakeRmrcDiagram(scenario, lcm=lcm))
     # After pa10vel subscribed: memq:// delivers only to subscribers.
     subscriber = builder.AddNamedSystem(
-        "command_subscriber", systems_lcm.LcmSubscriberSystem.Make(
-            COMMAND_CHANNEL, lcmt_pa10_command, lcm,
-            use_cpp_serializer=False))
+        "command_subscriber", systems_lcm.LcmSubscriberSystem(
+            COMMAND_CHANNEL, DriverCommandSerializer(), lcm))
     driver = builder.AddSystem(EmulatedDriver(
         lcm, scenario.initial_positions()))
     builder.Connect(subscriber.get_output_port(),
@@ -252,9 +279,9 @@ def main():
     calls.clear()
     steps = simulator.get_num_steps_taken()
     updates = simulator.get_num_unrestricted_updates()
-    start = time.perf_counter()
+    start = time.thread_time()
     simulator.AdvanceTo((args.warm_up + args.steps) * 1e-3)
-    total = (time.perf_counter() - start) / args.steps * 1e6
+    total = (time.thread_time() - start) / args.steps * 1e6
     print(f"per 1 ms: {(simulator.get_num_steps_taken() - steps) / args.steps:.2f} "
           f"simulator steps, "
           f"{(simulator.get_num_unrestricted_updates() - updates) / args.steps:.2f} "

@@ -3,7 +3,10 @@
 --emulate` and `pa10drake hw` for 60 s inside a network namespace of its
 own, for two cases, and prints what both report: the diagram's real-time
 rate and late steps (a step more than one command period behind the wall
-clock), the driver's late ticks and commands accepted.
+clock), the driver's late ticks and commands accepted, and the CPU time
+`pa10drake hw` took per second of the run (a share of one core: what the
+diagram costs, less sensitive to other load than the late steps, though
+start-up and the wait for the driver are in it).
 
 * tour: the default tour, looped (no sensor, no force loop);
 * force: press and slide on the real arm (diagrams/hardware_press.yaml)
@@ -45,12 +48,13 @@ def run_case(case, duration, tmp):
         scenario = PRESS
         driver += f" --initial-positions-deg {PRESS_START}"
         sensor = (f"{cli} ft-sensor {scenario} --duration {duration + 8} "
-                  f"> /dev/null & ")
+                  f"> /dev/null & SENSOR=$!; ")
     script = (
         "ip link set lo up && ip route add 224.0.0.0/4 dev lo && "
-        f"{driver} & {sensor}"
+        f"{driver} & DRIVER=$!; {sensor}"
         f"sleep 1; {cli} hw {scenario} --no-meshcat --duration {duration}; "
-        "kill %1 %2 2>/dev/null; wait")
+        # The CPU time of the shell's children so far: hw's (and sleep's).
+        "times; kill $DRIVER $SENSOR 2>/dev/null; wait")
     result = subprocess.run(["unshare", "-n", "sh", "-c", script],
                             capture_output=True, text=True)
     return result.returncode, (result.stdout + result.stderr).splitlines()
@@ -72,18 +76,23 @@ def main():
             returncode = returncode or code
             print(f"== {case}")
             for line in lines:
-                if any(word in line for word in ("real time", "late",
-                                                 "stopped", "Error")):
+                if any(words in line for words in (
+                        "× real time)", "late steps", "driver: stopped",
+                        "Error")):
                     print("  " + line.strip())
             text = "\n".join(lines)
             rate = re.search(r"\(([\d.]+)× real time\)", text)
             late = re.search(r"behind real time\): (\d+) of (\d+)", text)
+            # `times`: the shell's user and system time, then its children's.
+            cpu = re.findall(r"(\d+)m([\d.]+)s (\d+)m([\d.]+)s", text)
+            seconds = (sum(60 * float(cpu[-1][i]) + float(cpu[-1][i + 1])
+                           for i in (0, 2)) if cpu else float("nan"))
             summary.append((case, rate.group(1) if rate else "?",
                             f"{late.group(1)} of {late.group(2)}"
-                            if late else "?"))
-    print(f"{'case':8} {'rate':>6}  late steps")
-    for case, rate, late in summary:
-        print(f"{case:8} {rate:>5}×  {late}")
+                            if late else "?", seconds / args.duration))
+    print(f"{'case':8} {'rate':>6}  {'hw CPU':>11}  late steps")
+    for case, rate, late, cpu in summary:
+        print(f"{case:8} {rate:>5}×  {cpu:6.0%} core  {late}")
     return returncode
 
 
