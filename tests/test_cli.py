@@ -197,3 +197,45 @@ def test_the_page_shows_each_reason_as_a_button():
     with pytest.raises(RuntimeError):
         meshcat.GetButtonClicks("arm: nothing holds it")
     assert out.getvalue().count("\n") == 2
+
+
+def test_the_real_arm_with_no_deadman_button_needs_a_yes():
+    result = run("hw", "diagrams/gamepad_teleop.yaml", "--scenario-text",
+                 "{target: !GamepadTeleop {deadman: false}}")
+    assert result.returncode == 2
+    assert "no dead-man button" in result.stderr
+    assert "--allow-no-deadman" in result.stderr
+
+
+def test_the_first_ctrl_c_ends_the_run_with_its_log_the_second_quits(
+        tmp_path):
+    import signal
+    import time
+    log = tmp_path / "run.npz"
+    process = subprocess.Popen(
+        [*PA10DRAKE, "sim", "--no-meshcat", "--rate", "1", "--log", str(log)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdin=subprocess.DEVNULL)
+    time.sleep(6.0)
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=120)
+    assert process.returncode == 0, err
+    assert "SIGINT: ending the run" in err
+    assert "ended by SIGINT" in out
+    t = np.load(log)["t"]
+    assert 0.5 < t[-1] < 25.0
+    # Twice (here while press and slide backs off, which takes a second):
+    # out at once, with Python's KeyboardInterrupt.
+    process = subprocess.Popen(
+        [*PA10DRAKE, "sim", "diagrams/press_and_slide.yaml", "--no-meshcat",
+         "--rate", "1"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+        stdin=subprocess.DEVNULL)
+    time.sleep(6.0)
+    process.send_signal(signal.SIGINT)
+    time.sleep(0.3)
+    process.send_signal(signal.SIGINT)
+    out, err = process.communicate(timeout=60)
+    assert process.returncode != 0
+    assert "backing off" in out and "backed off" not in out
+    assert "ended by" not in out
