@@ -34,12 +34,20 @@ duration: %(duration)s
 PRESS = ROOT / "diagrams" / "hardware_press.yaml"
 PRESS_START = "0 45 0 100 0 35 0"
 CASES = ("tour", "force")
+# Runs its arguments (hw) and prints the CPU time they took.
+HW_CPU = ("import resource, subprocess, sys; "
+          "code = subprocess.call(sys.argv[1:]); "
+          "usage = resource.getrusage(resource.RUSAGE_CHILDREN); "
+          "print(f\"hw CPU: {usage.ru_utime + usage.ru_stime:.2f} s\"); "
+          "sys.exit(code)")
 
 
 def run_case(case, duration, tmp):
     """The two (three) processes' output lines for ``case``."""
     cli = f"{sys.executable} -m pa10drake.cli"
-    driver = f"{cli} driver --emulate --duration {duration + 8}"
+    # The driver and the sensor outlive hw (killed when it ends), which may
+    # take longer than its duration.
+    driver = f"{cli} driver --emulate --duration {duration + 60}"
     if case == "tour":
         scenario = Path(tmp) / "loop.yaml"
         scenario.write_text(TOUR % {"duration": duration})
@@ -47,14 +55,14 @@ def run_case(case, duration, tmp):
     else:
         scenario = PRESS
         driver += f" --initial-positions-deg {PRESS_START}"
-        sensor = (f"{cli} ft-sensor {scenario} --duration {duration + 8} "
+        sensor = (f"{cli} ft-sensor {scenario} --duration {duration + 60} "
                   f"> /dev/null & SENSOR=$!; ")
     script = (
         "ip link set lo up && ip route add 224.0.0.0/4 dev lo && "
         f"{driver} & DRIVER=$!; {sensor}"
-        f"sleep 1; {cli} hw {scenario} --no-meshcat --duration {duration}; "
-        # The CPU time of the shell's children so far: hw's (and sleep's).
-        "times; kill $DRIVER $SENSOR 2>/dev/null; wait")
+        f"sleep 1; {sys.executable} -c '{HW_CPU}' "
+        f"{cli} hw {scenario} --no-meshcat --duration {duration}; "
+        "kill $DRIVER $SENSOR 2>/dev/null; wait")
     result = subprocess.run(["unshare", "-n", "sh", "-c", script],
                             capture_output=True, text=True)
     return result.returncode, (result.stdout + result.stderr).splitlines()
@@ -83,10 +91,8 @@ def main():
             text = "\n".join(lines)
             rate = re.search(r"\(([\d.]+)× real time\)", text)
             late = re.search(r"behind real time\): (\d+) of (\d+)", text)
-            # `times`: the shell's user and system time, then its children's.
-            cpu = re.findall(r"(\d+)m([\d.]+)s (\d+)m([\d.]+)s", text)
-            seconds = (sum(60 * float(cpu[-1][i]) + float(cpu[-1][i + 1])
-                           for i in (0, 2)) if cpu else float("nan"))
+            cpu = re.search(r"hw CPU: ([\d.]+) s", text)
+            seconds = float(cpu.group(1)) if cpu else float("nan")
             summary.append((case, rate.group(1) if rate else "?",
                             f"{late.group(1)} of {late.group(2)}"
                             if late else "?", seconds / args.duration))

@@ -52,11 +52,11 @@ class ForceTorqueReceiver(LeafSystem):
             prerequisites_of_calc={self.discrete_state_ticket(self._state)})
 
     def _note_message(self, context, discrete_state):
+        # The update's state starts as the context's.
         stamp = self._message.Eval(context).timestamp
-        if stamp != context.get_discrete_state(self._state).GetAtIndex(
-                _STAMP):
-            discrete_state.get_mutable_vector(self._state).SetFromVector(
-                [stamp, context.get_time()])
+        x = discrete_state.get_mutable_value(self._state)
+        if stamp != x[_STAMP]:
+            x[:] = (stamp, context.get_time())
         return EventStatus.Succeeded()
 
     def _calc_wrench(self, context, output):

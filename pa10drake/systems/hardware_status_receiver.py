@@ -68,12 +68,12 @@ class Pa10StatusReceiver(LeafSystem):
         return status
 
     def _note_status(self, context, discrete_state):
+        # The update's state starts as the context's.
         status = self._status.Eval(context)
-        x = context.get_discrete_state(self._xd_index).get_value()
+        x = discrete_state.get_mutable_value(self._xd_index)
         if status.num_joints != NUM_JOINTS or status.seq == x[_SEQ]:
             return EventStatus.DidNothing()
-        discrete_state.get_mutable_vector(self._xd_index).SetFromVector(
-            [status.seq, context.get_time(), 1.0])
+        x[:] = (status.seq, context.get_time(), 1.0)
         return EventStatus.Succeeded()
 
     def is_fresh(self, context) -> bool:
