@@ -26,7 +26,8 @@ from pa10drake.frames import frame_from_transform
 from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, NUM_JOINTS, POSITION_LIMITS, Pa10Model, MakePa10Model)
 from pa10drake.scenario import (
-    HARDWARE_MAX_UNCHANGED_S, SIMULATION_MAX_UNCHANGED_S, Box, CollisionParams, Cylinder, DynamicArm, ElbowSwing, ForceSensor,
+    HARDWARE_MAX_UNCHANGED_S, SIMULATION_MAX_UNCHANGED_S, Box,
+    CollisionParams, Cylinder, DynamicArm, ElbowSwing, ForceSensor,
     GamepadTeleop, HardwareArm, JointTeleop, JointVelocities, KinematicArm,
     LoadScenario, Posture, PoseTeleop, PressAndSlide, Scenario, Sphere,
     Waypoints)

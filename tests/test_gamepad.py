@@ -21,7 +21,8 @@ from pa10drake.scenario import LoadScenario
 from pa10drake.station import MakeRmrcDiagram
 from pa10drake.systems.gamepad_target import (
     BACK, BUTTON_B, DPAD_LEFT, DPAD_RIGHT, LEFT_BUMPER, LEFT_TRIGGER, LEFT_X,
-    LEFT_Y, MOVING, NO_PAD, NO_PAGE, NUM_BUTTONS, RELEASED, RIGHT_TRIGGER,
+    LEFT_Y, MOVING, NO_PAD, NO_PAGE, NUM_BUTTONS, PAGES, RELEASED,
+    RIGHT_TRIGGER,
     RIGHT_X, RIGHT_Y, STOPPED, UNCHANGED, PadTwist, RadialDeadzone)
 
 
@@ -268,6 +269,28 @@ def test_the_pad_keeps_the_orientation_last_commanded_at_the_workspace_edge(
           f"{turned.max():.2f}° at most, {turned[-1]:.2f}° at the end")
     assert x.max() - x[0] > 300.0
     assert turned[-1] < 0.15 * turned.max()
+
+
+def test_a_second_page_holds_the_hand_until_one_is_left_and_pressed_again(
+        browser_page):
+    session = driving(browser_page, {LEFT_X: -0.6})
+    other = browser_page.context.browser.new_page()
+    other.goto(session.meshcat.web_url())
+    session.run_for(0.5)
+    assert session.status() == PAGES
+    opened_at = session.time()
+    session.run_for(0.5)
+    other.close()
+    session.run_for(0.3)
+    assert session.status() == PAGES  # the dead-man button still held
+    set_pad(session.page, buttons={LEFT_BUMPER: 0.0})
+    session.run_for(0.2)
+    set_pad(session.page, buttons={LEFT_BUMPER: 1.0})
+    session.run_for(0.2)
+    assert session.status() == MOVING
+    log = session.log()
+    held, _ = hand_motion(log, opened_at + 0.1, opened_at + 1.0)
+    assert np.abs(held).max() < 0.05
 
 
 def test_an_unplugged_pad_holds_the_hand(browser_page):

@@ -23,7 +23,7 @@ REST_S = 0.2
 
 # What the pad is doing (the ``status`` output), in words for the page and
 # the terminal.
-NO_PAD, NO_PAGE, RELEASED, STOPPED, UNCHANGED, MOVING = range(6)
+NO_PAD, NO_PAGE, RELEASED, STOPPED, UNCHANGED, MOVING, PAGES = range(7)
 STATUS_WORDS = {
     NO_PAD: "gamepad: none seen (press a button on the pad in the page)",
     NO_PAGE: "gamepad: no page open; holding",
@@ -33,6 +33,9 @@ STATUS_WORDS = {
     UNCHANGED: "gamepad: no change from the page for {s:g} s; holding "
                "until the dead-man button is released and pressed again",
     MOVING: "gamepad: driving the hand ({frame} frame)",
+    PAGES: "gamepad: more than one page open (which pad would drive is not "
+           "known); holding until only one is open and the dead-man button "
+           "is pressed again",
 }
 # The same, short enough for a label in the page's control panel.
 STATUS_LABELS = {
@@ -42,6 +45,7 @@ STATUS_LABELS = {
     STOPPED: "pad: stopped (press LB again)",
     UNCHANGED: "pad: no change (press LB again)",
     MOVING: "pad: driving",
+    PAGES: "pad: 2+ pages (close one)",
 }
 FRAMES = ("world", "tool")
 
@@ -148,8 +152,12 @@ class GamepadTarget(LeafSystem):
     for ``max_unchanged_s``: Meshcat's page sends the pad only when a value
     changes, so a page that stopped (closed, hidden, frozen) looks like a
     steady hand; after that time one unchanged reading drives no further
-    until the dead-man button is pressed again. ``status`` is one of NO_PAD,
-    NO_PAGE, RELEASED, STOPPED, UNCHANGED, MOVING (StatusText in words).
+    until the dead-man button is pressed again. With more than one page
+    open it holds too, until one page is left and the dead-man button is
+    pressed again: each page reports its own pad and Meshcat keeps
+    whichever came last, so which person would drive is not known.
+    ``status`` is one of NO_PAD, NO_PAGE, RELEASED, STOPPED, UNCHANGED,
+    MOVING, PAGES (StatusText in words).
     """
 
     def __init__(self, meshcat, frame, *, max_speed_mm_s=200.0,
@@ -246,11 +254,15 @@ class GamepadTarget(LeafSystem):
                 new[_LATCHED] = STOPPED
             elif not held or not (self._deadman or np.any(twist)):
                 # Released (without the dead-man rule: sticks centred):
-                # the next press moves again.
+                # the next press moves again (with one page open).
                 new[_LATCHED] = 0.0
             elif t - new[_CHANGED] > self._max_unchanged and np.any(twist):
                 new[_LATCHED] = new[_LATCHED] or UNCHANGED
-            if self._meshcat.GetNumActiveConnections() == 0:
+            pages = self._meshcat.GetNumActiveConnections()
+            if pages > 1:
+                # Each page sends its own pad; Meshcat keeps the latest.
+                new[_LATCHED] = PAGES
+            if pages == 0:
                 status = NO_PAGE
             elif new[_LATCHED]:
                 status = int(new[_LATCHED])
