@@ -212,13 +212,14 @@ def hardware_scenario(case):
     return scenario
 
 
-def make_hardware(case):
-    """The scenario's hardware diagram beside the emulated driver (and
-    sensor) on one memq:// LCM; returns a Simulator."""
+def make_hardware(case, log=False):
+    """The scenario's hardware diagram (with its loggers: `pa10drake hw
+    --log`) beside the emulated driver (and sensor) on one memq:// LCM;
+    returns a Simulator."""
     scenario = hardware_scenario(case)
     lcm = DrakeLcm("memq://")
     builder = DiagramBuilder()
-    builder.AddSystem(MakeRmrcDiagram(scenario, lcm=lcm))
+    builder.AddSystem(MakeRmrcDiagram(scenario, lcm=lcm, log=log))
     # After pa10vel subscribed: memq:// delivers only to subscribers.
     subscriber = builder.AddNamedSystem(
         "command_subscriber", systems_lcm.LcmSubscriberSystem(
@@ -254,12 +255,16 @@ def main():
         "kinematic", "hardware-tour", "hardware-force"))
     parser.add_argument("--steps", type=int, default=5000,
                         help="1 ms steps timed (default 5000)")
+    parser.add_argument("--log", action="store_true",
+                        help="hardware figures: with the loggers of "
+                        "`pa10drake hw --log`")
     parser.add_argument("--warm-up", type=int, default=1000,
                         help="1 ms steps before (default 1000; the force "
                         "loop's tare is at 300)")
     args = parser.parse_args()
     print(f"Drake {metadata.version('drake')}, Python "
-          f"{platform.python_version()}: {args.figure}")
+          f"{platform.python_version()}: {args.figure}"
+          f"{' --log' if args.log else ''}")
     instrument(system_classes())
     if args.figure == "kinematic":
         from pa10drake.systems.joint_integrator import JointIntegrator
@@ -272,7 +277,7 @@ def main():
         return
     instrument([EmulatedDriver, EmulatedSensor], prefix=OUTSIDE)
     instrument_framework()
-    simulator = make_hardware(args.figure)
+    simulator = make_hardware(args.figure, log=args.log)
     simulator.Initialize()
     simulator.AdvanceTo(args.warm_up * 1e-3)
     own_seconds.clear()
