@@ -314,10 +314,20 @@ def test_releasing_or_unplugging_the_pad_stops_the_hand_within_100_ms(
         session.run_for(0.6)
         set_pad(session.page, buttons={LEFT_BUMPER: 1.0})
         session.run_for(0.4)
+    # B, three times (each re-armed by releasing and pressing the dead-man
+    # button).
+    for _ in range(3):
+        schedule_pad(session.page, 0.2, buttons={BUTTON_B: 1.0})
+        session.run_for(0.6)
+        set_pad(session.page, buttons={BUTTON_B: 0.0, LEFT_BUMPER: 0.0})
+        session.run_for(0.1)
+        set_pad(session.page, buttons={LEFT_BUMPER: 1.0})
+        session.run_for(0.4)
     unplug_pad_later(session.page, 0.2)
     session.run_for(0.6)
     latencies = [session.stopped_after(t)
                  for t in pad_event_times(session.page)]
-    print(f"from the page's change to a still hand (s): "
-          f"{np.round(latencies, 3)}")
-    assert len(latencies) == 4 and max(latencies) < 0.1, latencies
+    print(f"from the page's change to a still hand (s): release "
+          f"{np.round(latencies[:3], 3)}, B {np.round(latencies[3:6], 3)}, "
+          f"unplug {np.round(latencies[6:], 3)}")
+    assert len(latencies) == 7 and max(latencies) < 0.1, latencies
