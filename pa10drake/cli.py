@@ -366,7 +366,8 @@ def _execute(args, scenario, *, command) -> int:
         raise ValueError(
             f"no status from the PA10 driver on PA10_STATUS at "
             f"{scenario.arm.lcm.lcm_url} within {scenario.arm.wait_timeout} s; "
-            f"is `pa10drake driver --emulate` running?") from None
+            f"is `pa10drake driver` (--emulate or --backend) running?"
+        ) from None
     context = simulator.get_context()
     move = diagram.GetSubsystemByName(TargetName(scenario))
     move_context = move.GetMyContextFromRoot(context)
