@@ -388,6 +388,8 @@ def _execute(args, scenario, *, command) -> int:
              drop_lag=_teleoperated(scenario) and not hardware, stop=stop)
         if isinstance(scenario.force_task, PressAndSlide):
             _retract(simulator, diagram, context, scenario, events)
+        if hardware:
+            _send_zero(diagram, context, scenario)
     wall = time.monotonic() - start
     simulated = context.get_time()
     print(f"{command}: {simulated:.1f} s in {wall:.1f} s "
@@ -446,6 +448,24 @@ def _say_measured_start(diagram, context, scenario):
     print(f"the arm starts away from the scenario's initial_joint_angles_deg"
           f" (measured minus scenario): {which}; targets that wait for a "
           f"person or the sensor start where it is", flush=True)
+
+
+def _send_zero(diagram, context, scenario):
+    """The run's last command to the driver: zero, so that it ramps the arm
+    to rest now rather than when its watchdog finds the commands stale."""
+    from pa10drake.driver.driver import COMMAND_CHANNEL
+    from pa10drake.lcmtypes import lcmt_pa10_command
+    from pa10drake.pa10 import NUM_JOINTS
+    arm = diagram.GetSubsystemByName("pa10vel")
+    t = context.get_time()
+    command = lcmt_pa10_command()
+    command.utime = int(t * 1e6)
+    # After the sender's last publish tick, round(t / period) + 1.
+    command.seq = int(round(t / scenario.arm.command_period)) + 2
+    command.session_id = arm.session_id()
+    command.num_joints = NUM_JOINTS
+    command.joint_velocity = [0.0] * NUM_JOINTS
+    arm.lcm().Publish(COMMAND_CHANNEL, command.encode(), t)
 
 
 def _retract(simulator, diagram, context, scenario, events):

@@ -74,3 +74,38 @@ def test_a_scripted_tour_still_moves_from_where_the_arm_is(tmp_path):
     hand = log["frame"][:, 9:]
     assert np.linalg.norm(hand[-1] - hand[0]) > 100.0
     assert "the arm starts away from the scenario" in out
+
+
+def test_ctrl_c_in_hw_ends_the_run_and_the_driver_ramps_the_arm_at_once(
+        tmp_path):
+    import json
+    import sys
+    from test_hardware_processes import LISTENER
+    listener = tmp_path / "listener.py"
+    listener.write_text(LISTENER)
+    statuses = tmp_path / "statuses.json"
+    signalled = tmp_path / "signalled"
+    log = tmp_path / "hw.npz"
+    result = in_namespace(
+        f"{sys.executable} {listener} {statuses} 9 & "
+        f"{pa10drake('driver', '--emulate', '--duration', '10')} "
+        f"> {tmp_path}/driver.out 2>&1 & "
+        f"sleep 1; {pa10drake('hw', '--no-meshcat', '--duration', '20', '--log', str(log))} "
+        f"> {tmp_path}/hw.out 2>&1 < /dev/null & HW=$!; "
+        f"sleep 4; python3 -c 'import time; print(time.time())' > {signalled};"
+        f" kill -INT $HW; wait $HW; echo hw=$?; wait", timeout=120)
+    assert "hw=0" in result.stdout, result.stdout + result.stderr
+    out = (tmp_path / "hw.out").read_text()
+    assert "ended by SIGINT" in out
+    assert np.load(log)["t"][-1] < 10.0
+    rows = json.loads(statuses.read_text())
+    at = float(signalled.read_text())
+    after = [r for r in rows if r[0] >= at]
+    moving = max(np.abs(r[3]).max() for r in rows if r[0] < at)
+    # The driver ramps at its acceleration limit from the zero command hw
+    # sends as it ends, without waiting for its 50 ms watchdog.
+    stopped = next(r[0] for r in after if not np.any(r[3]))
+    print(f"moving at {moving:.3f} rad/s; commanded zero "
+          f"{stopped - at:.3f} s after SIGINT")
+    assert moving > 0.01
+    assert stopped - at <= 0.25
