@@ -76,6 +76,9 @@ def test_a_scripted_tour_still_moves_from_where_the_arm_is(tmp_path):
     assert "the arm starts away from the scenario" in out
 
 
+# Wall-clock: how soon the driver commands zero (CI runs the realtime
+# tests alone, on the quiet machine).
+@pytest.mark.realtime
 def test_ctrl_c_in_hw_ends_the_run_and_the_driver_ramps_the_arm_at_once(
         tmp_path):
     import json
