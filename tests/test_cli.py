@@ -72,7 +72,7 @@ def test_hw_without_a_driver_says_so(tmp_path):
     result = run("hw", str(scenario), "--no-meshcat", "--duration", "1")
     assert result.returncode == 2
     assert "no status from the PA10 driver" in result.stderr
-    assert "pa10drake driver --emulate" in result.stderr
+    assert "`pa10drake driver` (--emulate or --backend)" in result.stderr
 
 
 def test_sim_refuses_a_hardware_scenario():
