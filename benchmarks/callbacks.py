@@ -233,7 +233,9 @@ def make_hardware(case, log=False):
     return Simulator(builder.Build())
 
 
-def report(steps, total_us, per="step"):
+def report(steps, total_us, per="step", hw=""):
+    """The table; ``hw`` names the diagram whose cost the totals are (the
+    callbacks of OUTSIDE, the emulated driver's and sensor's, left out)."""
     inside = sum(seconds for key, seconds in own_seconds.items()
                  if not key.startswith(OUTSIDE)) / steps * 1e6
     outside = sum(seconds for key, seconds in own_seconds.items()
@@ -242,10 +244,10 @@ def report(steps, total_us, per="step"):
     for key, seconds in own_seconds.most_common():
         print(f"{key:46} {seconds / steps * 1e6:8.1f} "
               f"{calls[key] / steps:11.2f}")
-    print(f"{'all callbacks (hw)':46} {inside:8.1f}")
+    print(f"{'all callbacks' + hw:46} {inside:8.1f}")
     print(f"{'framework (C++) and timers':46} "
           f"{total_us - inside - outside:8.1f}")
-    print(f"{per + ' (hw)':46} {total_us - outside:8.1f}")
+    print(f"{per + hw:46} {total_us - outside:8.1f}")
 
 
 def main():
@@ -291,7 +293,7 @@ def main():
           f"simulator steps, "
           f"{(simulator.get_num_unrestricted_updates() - updates) / args.steps:.2f} "
           f"of them the LCM messages' (unrestricted updates)")
-    report(args.steps, total, per="ms")
+    report(args.steps, total, per="ms", hw=" (hw)")
 
 
 if __name__ == "__main__":
