@@ -257,6 +257,20 @@ class _TerminalCommands:
                       f"to reset a protective stop", flush=True)
 
 
+class _Every:
+    """``checker`` checked at every ``n``-th call of ``check``."""
+
+    def __init__(self, checker, n):
+        self._checker = checker
+        self._n = n
+        self._calls = 0
+
+    def check(self, t):
+        if self._calls % self._n == 0:
+            self._checker.check(t)
+        self._calls += 1
+
+
 class _StopRequest:
     """Ctrl-C (or SIGTERM) during a run: the first ends the run as its
     duration would (a force task backs off first, the log and summary are
@@ -376,8 +390,11 @@ def _execute(args, scenario, *, command) -> int:
     late = _count_late_steps(simulator, scenario) if hardware else None
     sensing = scenario.force_sensor is not None or \
         scenario.force_task is not None
-    events = [ArmStatus(diagram, context, scenario,
-                        ReachableWorkspace(scenario), meshcat)]
+    status = ArmStatus(diagram, context, scenario,
+                       ReachableWorkspace(scenario), meshcat)
+    # A check evaluates the whole command chain (about 0.5 ms): on the real
+    # arm, which must keep real time, every 100 ms.
+    events = [_Every(status, 10) if hardware else status]
     if sensing:
         events += [_ForceEvents(diagram, context, scenario),
                    _TerminalCommands(diagram, context)]

@@ -40,6 +40,7 @@ from pa10drake.systems import (
     WrenchConditioner, WrenchSensor)
 from pa10drake.systems.admittance_controller import AXES
 from pa10drake.systems.collision_guard import PairWords
+from pa10drake.systems.hardware import SharedMessageSerializer
 from pa10drake.systems.jacobian_inverse import default_row_scale
 
 # The signals MakeRmrcDiagram(log=True) records, each in a vector logger
@@ -687,10 +688,12 @@ def _add_force_loop(builder, scenario, sensor, model, arm, coord_trans,
     period = scenario.time_step
     with _scenario_field("force_sensor"):
         if isinstance(scenario.arm, HardwareArm):
+            # Decoded once, copied by sharing (not deepcopy) at every step.
             subscriber = builder.AddNamedSystem(
-                "ft_subscriber", LcmSubscriberSystem.Make(
-                    sensor.lcm_channel, lcmt_force_torque, arm.system.lcm(),
-                    use_cpp_serializer=False))
+                "ft_subscriber", LcmSubscriberSystem(
+                    sensor.lcm_channel,
+                    SharedMessageSerializer(lcmt_force_torque),
+                    arm.system.lcm()))
             source = builder.AddSystem(ForceTorqueReceiver(
                 poll_period=period))
             connect(subscriber.get_output_port(),

@@ -36,14 +36,17 @@ def press(tmp_path, duration, sensor_args):
     return np.load(log), result.stdout + result.stderr
 
 
-def zero_within_two_periods(data, code, after=0.0):
+def zero_within_two_periods(data, code, duration, after=0.0):
     """The force loop's output is zero from two steps after the first step
-    with ``code`` (after ``after`` s) until the reading is OK again."""
+    with ``code`` (after ``after`` s) until the reading is OK again or the
+    run's ``duration`` ends (then the tool backs off, which needs no
+    reading: it moves away from the surface)."""
     status, t = data["force_status"], data["t"]
     first = np.argmax((status == code) & (t > after))
     assert status[first] == code
     recovered = np.flatnonzero((status == OK) & (t > t[first]))
-    end = recovered[0] if recovered.size else t.size
+    end = min(recovered[0] if recovered.size else t.size,
+              np.searchsorted(t, duration))
     assert np.all(data["force_vel"][first + 2:end] == 0.0)
     return t[first]
 
@@ -56,7 +59,9 @@ def test_press_and_slide_over_lcm_holds_the_force(tmp_path):
     fresh = data["force_status"] == OK
     assert np.mean(fresh[t > 0.31]) > 0.95
     contact = t[np.argmax(fz > 5.0)]
-    holding = (t > contact + 1.0) & fresh
+    # Until the run's 13 s; then the tool backs off (tested with the
+    # phases).
+    holding = (t > contact + 1.0) & (t < 13.0) & fresh
     assert np.ptp(t[holding]) > 10.0
     # Three processes sharing two cores with a test suite are not real
     # time: the loop is judged as the issue asks, RMS within 1 N, and at
@@ -86,7 +91,7 @@ def test_a_silent_sensor_over_lcm_stops_the_force_loop(tmp_path):
     # The sensor stops after 5 s of its own clock; the run's 7 s of
     # diagram time take at least 7 s: the reading goes stale in it.
     data, output = press(tmp_path, 7, ["--duration", "5"])
-    stale = zero_within_two_periods(data, STALE, after=0.31)
+    stale = zero_within_two_periods(data, STALE, 7, after=0.31)
     assert stale < 7.0
     assert "force sensor reading stale" in output
     assert np.all(data["stopped"] == 0)
@@ -94,7 +99,7 @@ def test_a_silent_sensor_over_lcm_stops_the_force_loop(tmp_path):
 
 def test_a_non_finite_reading_over_lcm_stops_the_force_loop(tmp_path):
     data, output = press(tmp_path, 6, ["--nan-after", "4"])
-    zero_within_two_periods(data, NOT_FINITE)
+    zero_within_two_periods(data, NOT_FINITE, 6)
     assert not np.any(data["force_status"][data["t"] > 0.31] == STALE)
     assert "force sensor reading not finite" in output
     assert np.all(np.isfinite(data["vel"]))
