@@ -238,8 +238,11 @@ class _TerminalCommands:
               flush=True)
 
     def _read(self):
-        for line in sys.stdin:
-            self._lines.put(line.strip())
+        try:
+            for line in sys.stdin:
+                self._lines.put(line.strip())
+        except (OSError, ValueError):  # no stdin to read (closed, captured)
+            return
 
     def check(self, t):
         while not self._lines.empty():

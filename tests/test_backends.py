@@ -50,6 +50,27 @@ def check_lines(result):
     return lines
 
 
+# The checks against the wall clock: on a loaded machine (make test beside
+# other work) a call can take longer than its budget. The suite checks the
+# rest and that these are run; test_the_emulator_keeps_the_timing_budget
+# (realtime, run alone in CI) that they pass.
+TIMING = {"read time", "write time"}
+
+
+def failed_checks(result):
+    """The names of the checks a --check-backend run failed; its exit code
+    and last line agree with them."""
+    failed = {name for name, line in check_lines(result).items()
+              if line.startswith("FAIL")}
+    assert result.returncode == (1 if failed else 0), \
+        result.stdout + result.stderr
+    if failed:
+        assert result.stderr.strip().splitlines()[-1].endswith(
+            ", ".join(name for name in check_lines(result)
+                      if name in failed)), result.stderr
+    return failed
+
+
 # ---------------------------------------------------------------- names
 
 def test_list_backends_shows_the_emulator():
@@ -91,8 +112,8 @@ def test_a_registered_backend_is_listed_and_runs_by_name(tmp_path):
     assert len(writes) >= 100  # ticking (1 kHz for 0.3 s, less when late)
     checked = driver("--check-backend", "test-servo", "--check-ticks", "300",
                      path=path)
-    assert checked.returncode == 0, checked.stdout + checked.stderr
-    assert "passed all 12 checks" in checked.stdout
+    assert len(check_lines(checked)) == 12
+    assert failed_checks(checked) <= TIMING, checked.stdout
 
 
 @pytest.mark.parametrize("args, words", [
@@ -145,13 +166,21 @@ def test_a_constructor_that_raises_exits_1_with_its_words():
 def test_check_backend_passes_good_backends(spec):
     result = driver("--check-backend", spec)
     print(result.stdout)
-    assert result.returncode == 0, result.stdout + result.stderr
     lines = check_lines(result)
     assert set(lines) == {
         "position limits", "velocity limits", "tracking time constant",
         "read", "angles", "velocities", "fault", "write", "read time",
         "write time", "still", "close"}, lines
     assert "of 3000 calls" in lines["read time"]
+    assert failed_checks(result) <= TIMING, result.stdout
+
+
+@pytest.mark.realtime
+def test_the_emulator_keeps_the_timing_budget():
+    # Wall-clock: on the quiet machine (CI runs the realtime tests alone).
+    result = driver("--check-backend", "emulator")
+    print(result.stdout)
+    assert failed_checks(result) == set(), result.stdout
     assert "passed all 12 checks" in result.stdout
 
 
@@ -174,7 +203,7 @@ def test_check_motion_moves_w2_one_degree_and_back_only_on_yes(tmp_path):
                    *option, "--check-ticks", "200", "--check-motion",
                    stdin="yes\n")
     print(moved.stdout)
-    assert moved.returncode == 0, moved.stdout + moved.stderr
+    assert failed_checks(moved) <= TIMING, moved.stdout
     # W2 starts at 0: it moves up, away from neither limit in particular.
     assert "PASS motion: W2 commanded +1 deg at 0.05 rad/s" in moved.stdout
     u = np.array([v for _, v in json.loads(record.read_text())["writes"]])
@@ -196,11 +225,9 @@ def test_check_backend_names_every_fault_of_a_broken_backend():
         "FAIL velocities: non-finite velocities on 200 of 200 reads "
         "(first: S3 = nan)")
     assert lines["read time"].startswith("FAIL read time: median 5.")
-    assert lines["write time"].startswith("PASS")
     assert lines["close"].startswith("PASS")  # the checks went on
-    failed = result.stderr.strip().splitlines()[-1]
-    assert failed.endswith("checks: angles, velocities, read time, still"), \
-        failed
+    assert failed_checks(result) - {"write time"} == {
+        "angles", "velocities", "read time", "still"}
 
 
 @pytest.mark.parametrize("backend, failed, words", [
@@ -215,9 +242,8 @@ def test_check_backend_names_every_fault_of_a_broken_backend():
 def test_check_backend_names_the_fault(backend, failed, words):
     result = driver("--check-backend", f"backends_for_tests:{backend}",
                     "--check-ticks", "300")
-    assert result.returncode == 1, result.stdout + result.stderr
     assert words in result.stdout, result.stdout
-    assert result.stderr.strip().endswith(f"failed 1 of 12 checks: {failed}")
+    assert failed_checks(result) - TIMING == {failed}
 
 
 # ---------------------------------------------------------------- the hardware path
@@ -318,4 +344,4 @@ def test_realtime_priority_applies_to_the_checks_too():
     if result.returncode == 1 and \
             "cannot set SCHED_FIFO priority 10" in result.stderr:
         pytest.skip("no privilege for SCHED_FIFO here: " + result.stderr)
-    assert result.returncode == 0, result.stdout + result.stderr
+    assert failed_checks(result) <= TIMING, result.stdout

@@ -61,6 +61,19 @@ def test_pad_twist_maps_each_control_to_its_axis(control, twist):
     np.testing.assert_allclose(PadTwist(*pad(**control)), twist, atol=1e-12)
 
 
+def test_one_unchanged_reading_drives_half_a_second_on_the_real_arm():
+    from pa10drake.station import MaxUnchangedSeconds
+    simulated = LoadScenario("diagrams/gamepad_teleop.yaml")
+    real = LoadScenario("diagrams/gamepad_teleop.yaml",
+                        text="{arm: !HardwareArm {}}")
+    assert MaxUnchangedSeconds(simulated) == 3.0
+    assert MaxUnchangedSeconds(real) == 0.5
+    chosen = LoadScenario("diagrams/gamepad_teleop.yaml", text=(
+        "{arm: !HardwareArm {}, target: !GamepadTeleop "
+        "{max_unchanged_s: 2.0}}"))
+    assert MaxUnchangedSeconds(chosen) == 2.0
+
+
 SCENARIO = "diagrams/gamepad_teleop.yaml"
 # The unchanging-page hold sooner than the scenario's 3 s.
 SOONER = "{target: !GamepadTeleop {max_unchanged_s: 1.5}}"

@@ -40,8 +40,11 @@ SESSION = textwrap.dedent("""
     from pa10drake.scenario import LoadScenario
     from pa10drake.station import MakeRmrcDiagram
     from pa10drake.systems.gamepad_target import LEFT_BUMPER, LEFT_X
+    # A stick held still for 1.8 s: longer than the real arm's default
+    # max_unchanged_s (0.5 s), which the unit tests check.
     scenario = LoadScenario(text="{arm: !HardwareArm {}, "
-                                 "target: !GamepadTeleop {}}")
+                                 "target: !GamepadTeleop "
+                                 "{max_unchanged_s: 3.0}}")
     meshcat = Meshcat()
     diagram = MakeRmrcDiagram(scenario, meshcat, log=True)
     simulator = Simulator(diagram)
