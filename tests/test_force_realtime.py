@@ -291,10 +291,10 @@ def held_within(arm, t_hold, name):
     asked for before (the force loop's part gone; the trajectory's
     corrections of the other axes stay) within 50 ms (measured 3-15 ms: the
     poll, the force loop's update, up to a command period of 5 ms, LCM and
-    the driver's tick), and the hand stops along the force axis within 120 ms of that
-    (the driver brakes within its acceleration limits and the emulated
-    servo lags 15 ms: from 100 mm/s to below 1 mm/s about 90 ms, 130 ms
-    on a slow day of the machine)."""
+    the driver's tick), and the hand stops along the force axis within
+    200 ms of that (the driver brakes within its acceleration limits and
+    the emulated servo lags 15 ms: from 100 mm/s to below 1 mm/s about
+    90 ms, 130 ms on a slow day of the machine)."""
     before = np.abs(arm.requested[(arm.t > t_hold - 0.05)
                                   & (arm.t < t_hold)]).max()
     zero = arm.first(t_hold, np.abs(arm.requested).max(axis=1)
