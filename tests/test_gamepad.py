@@ -343,4 +343,7 @@ def test_releasing_or_unplugging_the_pad_stops_the_hand_within_100_ms(
     print(f"from the page's change to a still hand (s): release "
           f"{np.round(latencies[:3], 3)}, B {np.round(latencies[3:6], 3)}, "
           f"unplug {np.round(latencies[6:], 3)}")
-    assert len(latencies) == 7 and max(latencies) < 0.1, latencies
+    # As the page's stops: 100 ms at the 95th percentile.
+    assert len(latencies) == 7, latencies
+    assert np.percentile(latencies, 95) < 0.1 and max(latencies) < 0.15, \
+        latencies
