@@ -17,17 +17,14 @@ import numpy as np
 import pytest
 
 from backends_for_tests import INJECTED_FAULT
-from test_hardware_processes import _can_unshare, in_namespace, pa10drake
+from test_hardware_processes import NEEDS_NAMESPACE, in_namespace, pa10drake
 
 TESTS = Path(__file__).resolve().parent
 REPO = TESTS.parent
 DRIVER = [sys.executable, "-m", "pa10drake.cli", "driver"]
 START_DEG = "0,30,0,90,0,60,0"
 
-needs_namespace = pytest.mark.skipif(
-    not _can_unshare(),
-    reason="cannot create a network namespace here (unshare -n needs "
-           "root or user namespaces)")
+needs_namespace = NEEDS_NAMESPACE
 
 
 def driver(*args, path=(), stdin=None, timeout=120):

@@ -5,7 +5,7 @@ at the table's top) and `pa10drake hw`, in a network namespace."""
 import numpy as np
 import pytest
 
-from test_hardware_processes import _can_unshare, in_namespace, pa10drake
+from test_hardware_processes import NEEDS_NAMESPACE, in_namespace, pa10drake
 
 from pa10drake.systems.wrench_conditioner import NOT_FINITE, OK, STALE
 
@@ -13,10 +13,7 @@ from pa10drake.systems.wrench_conditioner import NOT_FINITE, OK, STALE
 # tests alone, after the suites; beside them one run held RMS 1.9 N).
 pytestmark = [
     pytest.mark.realtime,
-    pytest.mark.skipif(
-        not _can_unshare(),
-        reason="cannot create a network namespace here (unshare -n needs "
-               "root or user namespaces)"),
+    NEEDS_NAMESPACE,
 ]
 
 SCENARIO = "diagrams/hardware_press.yaml"

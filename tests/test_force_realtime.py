@@ -40,7 +40,7 @@ import pytest
 from pydrake.math import RollPitchYaw
 
 from dh_model import dh_flange_pose
-from test_hardware_processes import _can_unshare, in_namespace, pa10drake
+from test_hardware_processes import NEEDS_NAMESPACE, in_namespace, pa10drake
 
 from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.scenario import LoadScenario
@@ -48,10 +48,7 @@ from pa10drake.station import StartHandFrame
 
 pytestmark = [
     pytest.mark.realtime,
-    pytest.mark.skipif(
-        not _can_unshare(),
-        reason="cannot create a network namespace here (unshare -n needs "
-               "root or user namespaces)"),
+    NEEDS_NAMESPACE,
 ]
 
 START_DEG = [0.0, 45.0, 0.0, 100.0, 0.0, 35.0, 0.0]

@@ -24,10 +24,12 @@ def _can_unshare():
     return probe.returncode == 0
 
 
-pytestmark = pytest.mark.skipif(
+# The tests that run processes in a network namespace of their own.
+NEEDS_NAMESPACE = pytest.mark.skipif(
     not _can_unshare(),
     reason="cannot create a network namespace here (unshare -n needs "
            "root or user namespaces)")
+pytestmark = NEEDS_NAMESPACE
 
 LISTENER = textwrap.dedent("""
     import json, select, sys, time

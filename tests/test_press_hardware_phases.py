@@ -7,7 +7,7 @@ the run, and a protective stop reset from the terminal."""
 import numpy as np
 import pytest
 
-from test_hardware_processes import _can_unshare, in_namespace, pa10drake
+from test_hardware_processes import NEEDS_NAMESPACE, in_namespace, pa10drake
 
 from pa10drake.systems.wrench_conditioner import OK
 
@@ -15,10 +15,7 @@ from pa10drake.systems.wrench_conditioner import OK
 # tests alone, after the suites).
 pytestmark = [
     pytest.mark.realtime,
-    pytest.mark.skipif(
-        not _can_unshare(),
-        reason="cannot create a network namespace here (unshare -n needs "
-               "root or user namespaces)"),
+    NEEDS_NAMESPACE,
 ]
 
 SCENARIO = "diagrams/hardware_press.yaml"

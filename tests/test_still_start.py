@@ -6,12 +6,9 @@ sensor moves the arm. Across processes, in a network namespace."""
 import numpy as np
 import pytest
 
-from test_hardware_processes import _can_unshare, in_namespace, pa10drake
+from test_hardware_processes import NEEDS_NAMESPACE, in_namespace, pa10drake
 
-pytestmark = pytest.mark.skipif(
-    not _can_unshare(),
-    reason="cannot create a network namespace here (unshare -n needs "
-           "root or user namespaces)")
+pytestmark = NEEDS_NAMESPACE
 
 # Where the owner left the arm: every joint away from the scenarios' angles.
 LEFT_AT_DEG = (15.0, 40.0, -10.0, 85.0, 5.0, 50.0, -5.0)
