@@ -15,7 +15,7 @@ OUT := out
 
 export DRAKE_DEPRECATION_RUNTIME_SEVERITY = error
 
-.PHONY: venv demo test bench soak clean
+.PHONY: venv demo test realtime bench soak clean
 
 venv: $(STAMP)
 
@@ -34,12 +34,20 @@ demo: $(STAMP)
 	$(VENV)/bin/pa10drake sim --log $(OUT)/demo.npz --record $(OUT)/demo.html --plot $(OUT)/demo.png
 
 # pytest's exit code 5 (no tests collected) is a failure, not a pass.
-# PYTEST_ARGS: more of pytest's options, e.g. PYTEST_ARGS='-m realtime'.
+# `make test` asserts behaviour; the wall-clock measurements (a stop within
+# 100 ms, real time over LCM) are `make realtime`, for a quiet machine.
+# PYTEST_ARGS: more of pytest's options, e.g. PYTEST_ARGS='-k gamepad'.
 PYTEST_ARGS ?=
-test: $(STAMP)
-	$(PY) -m pytest -q -ra $(PYTEST_ARGS); rc=$$?; \
-	if [ $$rc -eq 5 ]; then echo "make test: pytest collected no tests" >&2; exit 1; fi; \
+define run_pytest
+	$(PY) -m pytest -q -ra $(1) $(PYTEST_ARGS); rc=$$?; \
+	if [ $$rc -eq 5 ]; then echo "make: pytest collected no tests" >&2; exit 1; fi; \
 	exit $$rc
+endef
+test: $(STAMP)
+	$(call run_pytest,-m "not realtime")
+
+realtime: $(STAMP)
+	$(call run_pytest,-m realtime -s)
 
 # Per-step cost beside Drake's differential IK, where it goes, scaling,
 # saturation in the null space, hardware real time.
