@@ -25,7 +25,8 @@ from pydrake.geometry import Meshcat
 from pydrake.systems.analysis import Simulator
 
 from pa10drake.scenario import LoadScenario, Obstacle, Pose, Sphere
-from pa10drake.station import MakeRmrcDiagram, ReachableWorkspace
+from pa10drake.station import (
+    BuildRmrcDiagram, MakeRmrcDiagram, ReachableWorkspace)
 from pa10drake.status import ArmStatus
 from pa10drake.systems.gamepad_target import LEFT_BUMPER, LEFT_Y
 
@@ -96,10 +97,10 @@ def gamepad_teleop(browser, out):
     scenario.obstacles.append(Obstacle(
         name="ball", shape=Sphere(radius_mm=60.0),
         pose=Pose(xyz_mm=[1160.0, 520.0, 340.0])))
-    diagram = MakeRmrcDiagram(scenario, meshcat)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(build.diagram)
     simulator.Initialize()
-    status = ArmStatus(diagram, simulator.get_context(), scenario,
+    status = ArmStatus(build, simulator.get_context(), scenario,
                        ReachableWorkspace(scenario), meshcat)
 
     def run(seconds):

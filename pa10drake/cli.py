@@ -9,6 +9,8 @@ import time
 
 import numpy as np
 
+from pa10drake.log_contract import LogHelp
+
 
 def _info(args) -> int:
     from pa10drake.pa10 import (
@@ -41,28 +43,6 @@ def _load_scenario(args):
         raise ValueError(f"scenario: duration must be > 0, got "
                          f"{scenario.duration}")
     return scenario
-
-
-def _collect_log(diagram, context):
-    from pa10drake.station import LOGGED_SIGNALS
-    arrays = {}
-    loggers = {system.get_name() for system in diagram.GetSystems()}
-    for name in LOGGED_SIGNALS:
-        if f"log_{name}" not in loggers:  # the guard's, with collision: null
-            continue
-        log = diagram.GetSubsystemByName(f"log_{name}").FindLog(context)
-        arrays["t"] = log.sample_times()
-        arrays[name] = log.data().T
-    for name in ("state", "min_distance", "active_constraints",
-                 "force_status", "stopped"):
-        if name in arrays:
-            arrays[name] = arrays[name][:, 0]
-    if "guard_state" in arrays:
-        # The names of the pairs guard_state's indices refer to.
-        arrays["guard_pairs"] = np.array([
-            f"{a} and {b}" for a, b in
-            diagram.GetSubsystemByName("guard").pair_labels()])
-    return arrays
 
 
 def _print_guard_summary(arrays, scenario):
@@ -178,16 +158,17 @@ class _ForceEvents:
     force loop holding for a stale or non-finite reading) and a protective
     stop, one line per change."""
 
-    def __init__(self, diagram, context, scenario):
+    def __init__(self, build, context, scenario):
         from pa10drake.scenario import PressAndSlide
-        self._conditioner = diagram.GetSubsystemByName("ft_cond")
-        self._stop = diagram.GetSubsystemByName("force_stop")
+        force = build.systems.force
+        self._conditioner = force.conditioner
+        self._stop = force.stop
         self._conditioner_context = self._conditioner.GetMyContextFromRoot(
             context)
         self._stop_context = self._stop.GetMyContextFromRoot(context)
         self._task = None
         if isinstance(scenario.force_task, PressAndSlide):
-            self._task = diagram.GetSubsystemByName("force_ctrl")
+            self._task = force.controller
             self._task_context = self._task.GetMyContextFromRoot(context)
         self._status = None
         self._stopped = ""
@@ -229,8 +210,8 @@ class _TerminalCommands:
     on, read by a thread of their own and acted on by ``check``: ``reset``
     resets a protective stop, as the page's button does."""
 
-    def __init__(self, diagram, context):
-        self._stop = diagram.GetSubsystemByName("force_stop")
+    def __init__(self, build, context):
+        self._stop = build.systems.force.stop
         self._stop_context = self._stop.GetMyContextFromRoot(context)
         self._lines = queue.Queue()
         threading.Thread(target=self._read, daemon=True).start()
@@ -354,13 +335,14 @@ def _execute(args, scenario, *, command) -> int:
     from pa10drake.plotting import PlotLog
     from pa10drake.scenario import HardwareArm, PressAndSlide
     from pa10drake.station import (
-        MakeRmrcDiagram, ReachableWorkspace, TargetName)
+        BuildRmrcDiagram, ReachableWorkspace)
     from pa10drake.status import ArmStatus
 
     hardware = isinstance(scenario.arm, HardwareArm)
     meshcat = _start_meshcat(scenario, args)
     want_log = args.log is not None or getattr(args, "plot", None) is not None
-    diagram = MakeRmrcDiagram(scenario, meshcat, log=want_log)
+    build = BuildRmrcDiagram(scenario, meshcat, log=want_log)
+    diagram = build.diagram
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
     # The real arm runs at real time; a simulation at --rate, else at real
@@ -386,30 +368,30 @@ def _execute(args, scenario, *, command) -> int:
             f"is `pa10drake driver` (--emulate or --backend) running?"
         ) from None
     context = simulator.get_context()
-    move = diagram.GetSubsystemByName(TargetName(scenario))
+    move = build.systems.move
     move_context = move.GetMyContextFromRoot(context)
     if hardware:
         _say_measured_start(diagram, context, scenario)
     late = _count_late_steps(simulator, scenario) if hardware else None
     sensing = scenario.force_sensor is not None or \
         scenario.force_task is not None
-    status = ArmStatus(diagram, context, scenario,
+    status = ArmStatus(build, context, scenario,
                        ReachableWorkspace(scenario), meshcat)
     # A check evaluates the whole command chain (about 0.5 ms): on the real
     # arm, which must keep real time, every 100 ms.
     events = [_Every(status, 10) if hardware else status]
     if sensing:
-        events += [_ForceEvents(diagram, context, scenario),
-                   _TerminalCommands(diagram, context)]
+        events += [_ForceEvents(build, context, scenario),
+                   _TerminalCommands(build, context)]
 
     start = time.monotonic()
     with _StopRequest() as stop:
         _run(simulator, scenario, move, move_context, events,
              drop_lag=_teleoperated(scenario) and not hardware, stop=stop)
         if isinstance(scenario.force_task, PressAndSlide):
-            _retract(simulator, diagram, context, scenario, events)
+            _retract(simulator, build, context, scenario, events)
         if hardware:
-            _send_zero(diagram, context, scenario)
+            _send_zero(build, context, scenario)
     wall = time.monotonic() - start
     simulated = context.get_time()
     print(f"{command}: {simulated:.1f} s in {wall:.1f} s "
@@ -427,7 +409,7 @@ def _execute(args, scenario, *, command) -> int:
         print(f"replay: {args.record}")
 
     if want_log:
-        arrays = _collect_log(diagram, context)
+        arrays = build.LogArrays(context)
         arrivals = int(np.sum(np.diff(arrays["state"]) > 0.5))
         print(f"arrivals: {arrivals}; final "
               f"{_waypoint_text(scenario, move, move_context) or 'target'}")
@@ -458,8 +440,8 @@ def _say_measured_start(diagram, context, scenario):
     """One line when the driver's arm starts elsewhere than the scenario's
     angles: which joints, by how much."""
     from pa10drake.pa10 import JOINT_NAMES
-    arm = diagram.GetSubsystemByName("pa10vel")
-    measured = arm.GetOutputPort("th").Eval(arm.GetMyContextFromRoot(context))
+    measured = diagram.GetOutputPort("th").Eval(
+        diagram.GetMyContextFromRoot(context))
     difference = np.rad2deg(measured - scenario.initial_positions())
     far = np.flatnonzero(np.abs(difference) > START_DIFFERENCE_DEG)
     if not far.size:
@@ -470,13 +452,13 @@ def _say_measured_start(diagram, context, scenario):
           f"person or the sensor start where it is", flush=True)
 
 
-def _send_zero(diagram, context, scenario):
+def _send_zero(build, context, scenario):
     """The run's last command to the driver: zero, so that it ramps the arm
     to rest now rather than when its watchdog finds the commands stale."""
     from pa10drake.driver.driver import COMMAND_CHANNEL
     from pa10drake.lcmtypes import lcmt_pa10_command
     from pa10drake.pa10 import NUM_JOINTS
-    arm = diagram.GetSubsystemByName("pa10vel")
+    arm = build.systems.arm
     t = context.get_time()
     command = lcmt_pa10_command()
     command.utime = int(t * 1e6)
@@ -488,12 +470,12 @@ def _send_zero(diagram, context, scenario):
     arm.lcm().Publish(COMMAND_CHANNEL, command.encode(), t)
 
 
-def _retract(simulator, diagram, context, scenario, events):
+def _retract(simulator, build, context, scenario, events):
     """Ends press and slide: the tool backs off retract_mm along the
     pressing axis before the run ends (so the arm is not left pressing)."""
     from pa10drake.systems.admittance_controller import ENDED, RETRACTED
     task = scenario.force_task
-    controller = diagram.GetSubsystemByName("force_ctrl")
+    controller = build.systems.force.controller
     controller_context = controller.GetMyContextFromRoot(context)
     controller.retract(controller_context)
     start = t = context.get_time()
@@ -529,8 +511,8 @@ def _print_force_summary(arrays, scenario):
               f"{arrays['t'][np.argmax(stopped > 0)]:.3f} s")
     if "force" not in arrays:
         return
-    from pa10drake.station import _force_axes
-    axes = _force_axes(scenario.force_task) > 0
+    from pa10drake.station import ForceAxes
+    axes = ForceAxes(scenario.force_task) > 0
     error = (arrays["force"] - arrays["wrench_ref"])[:, axes]
     reference = arrays["wrench_ref"][:, axes]
     # In contact: the reference is met within half of it, from the first
@@ -631,13 +613,7 @@ def _add_run_arguments(command, *, default_scenario):
         help="with `hw`, a teleop scenario and a --meshcat-host other than "
              "localhost: yes, let the network's browsers drive the real arm")
     command.add_argument("--log", metavar="F.npz", default=None,
-                         help="write t, th, vel, frame, target, state, "
-                              "diagnostics, min_distance, "
-                              "active_constraints and guard_state arrays "
-                              "(and guard_pairs, the names of its pairs; "
-                              "with the wrist sensor also wrench_raw, "
-                              "wrench, force_status, stopped, and with a "
-                              "force task force, wrench_ref, force_vel)")
+                         help=LogHelp())
 
 
 def _parser() -> argparse.ArgumentParser:

@@ -22,6 +22,7 @@ from pydrake.systems.primitives import (
     ConstantVectorSource, LogVectorOutput, RandomSource)
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
+from pa10drake import log_contract
 from pa10drake.frames import frame_from_transform
 from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, NUM_JOINTS, POSITION_LIMITS, Pa10Model, MakePa10Model)
@@ -43,21 +44,9 @@ from pa10drake.systems.collision_guard import PairWords
 from pa10drake.systems.hardware import SharedMessageSerializer
 from pa10drake.systems.jacobian_inverse import default_row_scale
 
-# The signals MakeRmrcDiagram(log=True) records, each in a vector logger
-# named log_<name>: the arm's angles, the joint velocities it is sent (the
-# guard's), jinv's diagnostics, the hand frame (coord_trans), the target
-# (move), frm_ctrl's state, and the guard's smallest distance (mm), number
-# of active constraints and state (its mode and the pairs it holds).
-# With the wrist sensor also: its raw reading, the conditioned wrench (both
-# sensor frame), the conditioning's status, force_stop's state, and with a
-# force task the measured wrench and the reference in its control frame at
-# the tool point (force, wrench_ref) and its hand velocity (force_vel, world
-# frame, mm/s and rad/s).
-LOGGED_SIGNALS = ("th", "vel", "frame", "target", "state", "diagnostics",
-                  "min_distance", "active_constraints", "guard_state",
-                  "wrench_raw",
-                  "wrench", "force_status", "stopped", "force", "wrench_ref",
-                  "force_vel")
+# The names of the signals the diagram exports and --log records, in order
+# (pa10drake/log_contract.py declares them, by capability).
+LOGGED_SIGNALS = log_contract.NAMES
 
 
 @contextlib.contextmanager
@@ -432,18 +421,6 @@ def _slider_ranges(scenario, model) -> list:
         ReachableWorkspace(scenario, model).ranges(), start)]
 
 
-def TargetName(scenario: Scenario) -> str:
-    """The name of the system that gives frm_ctrl its target in the
-    scenario's diagram."""
-    if isinstance(scenario.force_task, PressAndSlide):
-        return "press_slide"
-    if isinstance(scenario.target, PoseTeleop):
-        return "pose_slider"
-    if isinstance(scenario.target, GamepadTeleop):
-        return "gamepad"
-    return "move"
-
-
 def _make_jinv(params, k_pr, *, force=False) -> JacobianInverse:
     # One number for a radian's length: frm_ctrl's k_pr also scales jinv's
     # rows in radians (set_param changes only frm_ctrl's, at run time).
@@ -506,7 +483,7 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     coord_trans = add(CoordinateTransform(trans=X_WB))
     pa10fk = add(ForwardKinematics(model.plant, tool=X_FT))
     tr_jacob = add(JacobianTransform(trans=X_WB))
-    force_axes = None if task is None else _force_axes(task)
+    force_axes = None if task is None else ForceAxes(task)
     with _scenario_field("mixer"):
         cartesian = scenario.mixer.cartesian
         values = np.asarray(cartesian, dtype=float).reshape(-1)
@@ -619,7 +596,7 @@ def _check_start_clearance(guard, scenario):
         f"there on purpose (the guard then pushes the arm out first)")
 
 
-def _force_axes(task) -> np.ndarray:
+def ForceAxes(task) -> np.ndarray:
     """The mixer's weights of the force rows (the axes of the control frame
     the force loop drives)."""
     with _scenario_field("force_task"):
@@ -833,16 +810,53 @@ def _add_force_markers(builder, systems, scenario, meshcat):
                 markers.GetInputPort("wrench_ref"))
 
 
-def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
-                    log: bool = False, lcm=None) -> Diagram:
+@dataclasses.dataclass
+class RmrcBuild:
+    """BuildRmrcDiagram's result: the Diagram, the systems AddRmrc added
+    (for their services: a tare, a reset, a retract), and with ``log`` the
+    vector loggers by signal name."""
+    diagram: Diagram
+    systems: RmrcSystems
+    loggers: dict
+
+    def LogArrays(self, context) -> dict:
+        """The loggers' records in ``context`` (the root's) as the arrays
+        of ``--log``'s npz: ``t``, each signal (one value per sample: an
+        array of N, else N×columns), and with the guard ``guard_pairs``."""
+        arrays = {}
+        for logged in log_contract.SIGNALS:
+            logger = self.loggers.get(logged.name)
+            if logger is None:  # not this scenario's capability
+                continue
+            log = logger.FindLog(context)
+            arrays["t"] = log.sample_times()
+            data = log.data().T
+            arrays[logged.name] = data[:, 0] if logged.columns == 1 else data
+        if self.systems.guard is not None:
+            # The names of the pairs guard_state's indices refer to.
+            arrays["guard_pairs"] = np.array([
+                f"{a} and {b}" for a, b in self.systems.guard.pair_labels()])
+        return arrays
+
+
+def BuildRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
+                     log: bool = False, lcm=None) -> RmrcBuild:
     """The specification's figure as a Diagram named "rmrc".
 
-    ``scenario`` defaults to the embedded default tour. With ``meshcat``,
-    pa10disp draws the arm (the arm's ``th``) and the target there, on the
-    diagram's one PA10 model, whose SceneGraph joins the diagram as
-    ``scene_graph`` (posed by ``arm_geometry`` from the angles; the dynamic
-    arm holds it inside vel_7dof, posed by its plant). With ``log``, vector loggers ``log_<name>``
-    record every step the signals LOGGED_SIGNALS names. With a
+    ``scenario`` defaults to the embedded default tour. The Diagram exports
+    as output ports, by name, the signals of the log contract its
+    capabilities have (pa10drake/log_contract.py: ``th``, ``vel``,
+    ``frame``, ``target``, ``state``, ``diagnostics``; with the guard
+    ``min_distance``, ``active_constraints``, ``guard_state``; with the
+    wrist sensor ``wrench_raw``, ``wrench``, ``force_status``, ``stopped``;
+    with a force task ``force``, ``wrench_ref``, ``force_vel``), and
+    ``driver_state`` with a ``!HardwareArm``, ``gamepad_status`` with a
+    ``!GamepadTeleop``. With ``meshcat``, pa10disp draws the arm (the arm's
+    ``th``) and the target there, on the diagram's one PA10 model, whose
+    SceneGraph joins the diagram as ``scene_graph`` (posed by
+    ``arm_geometry`` from the angles; the dynamic arm holds it inside
+    vel_7dof, posed by its plant). With ``log``, vector loggers
+    ``log_<name>`` record every step each of those signals. With a
     ``!HardwareArm`` the arm is pa10vel (``lcm`` is an optional DrakeLcm to
     use); every other subsystem and connection is the same.
     """
@@ -851,37 +865,27 @@ def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
     systems = AddRmrc(builder, scenario, meshcat=meshcat, lcm=lcm)
     if meshcat is not None:
         _add_display(builder, systems, scenario, meshcat)
-    if log:
-        signals = {
-            "th": systems.arm_ports.display_th,
-            "vel": systems.command(),
-            "frame": systems.coord_trans.GetOutputPort("out"),
-            "target": systems.move.GetOutputPort("frame"),
-            "state": systems.frm_ctrl.GetOutputPort("state"),
-            "diagnostics": systems.jinv.GetOutputPort("diagnostics"),
-        }
-        if systems.guard is not None:
-            signals["min_distance"] = systems.guard.GetOutputPort(
-                "min_distance")
-            signals["active_constraints"] = systems.guard.GetOutputPort(
-                "active")
-            signals["guard_state"] = systems.guard.GetOutputPort("state")
-        force = systems.force
-        if force is not None:
-            signals["wrench_raw"] = force.sensor.GetOutputPort("wrench")
-            signals["wrench"] = force.conditioner.GetOutputPort("wrench")
-            signals["force_status"] = force.conditioner.GetOutputPort(
-                "status")
-            signals["stopped"] = force.stop.GetOutputPort("stopped")
-        if force is not None and force.controller is not None:
-            signals["force"] = force.controller.GetOutputPort("wrench")
-            signals["wrench_ref"] = force.controller.GetOutputPort(
-                "wrench_ref")
-            signals["force_vel"] = force.controller.GetOutputPort("vel")
-        for name in filter(signals.__contains__, LOGGED_SIGNALS):
-            logger = LogVectorOutput(signals[name], builder,
-                                     scenario.time_step)
-            logger.set_name(f"log_{name}")
+    loggers = {}
+    for signal in log_contract.PresentSignals(systems):
+        port = signal.port(systems)
+        builder.ExportOutput(port, signal.name)
+        if log:
+            loggers[signal.name] = LogVectorOutput(port, builder,
+                                                   scenario.time_step)
+            loggers[signal.name].set_name(f"log_{signal.name}")
+    if isinstance(scenario.arm, HardwareArm):
+        builder.ExportOutput(systems.arm.GetOutputPort("driver_state"),
+                             "driver_state")
+    if isinstance(systems.move, GamepadTarget):
+        builder.ExportOutput(systems.move.GetOutputPort("status"),
+                             "gamepad_status")
     diagram = builder.Build()
     diagram.set_name("rmrc")
-    return diagram
+    return RmrcBuild(diagram=diagram, systems=systems, loggers=loggers)
+
+
+def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
+                    log: bool = False, lcm=None) -> Diagram:
+    """BuildRmrcDiagram's Diagram (see there): the specification's figure,
+    its signals exported by name, with ``log`` recorded."""
+    return BuildRmrcDiagram(scenario, meshcat, log=log, lcm=lcm).diagram

@@ -7,10 +7,10 @@ import numpy as np
 
 from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import JOINT_NAMES, POSITION_LIMITS
-from pa10drake.station import TargetName
 from pa10drake.systems.collision_guard import (
     HOLDS, MODE_WORDS, PASSES, RECOVERS, PairWords)
-from pa10drake.systems.gamepad_target import MOVING, STATUS_LABELS
+from pa10drake.systems.gamepad_target import (
+    MOVING, STATUS_LABELS, GamepadTarget)
 from pa10drake.systems.limit_markers import (
     AT_LIMIT, DRIVER_OFF, DRIVER_REFUSING, DRIVER_STOPPING, DriverState,
     JointStates)
@@ -27,36 +27,37 @@ FAULT_WORDS = {
 
 
 class ArmStatus:
-    """Reads a built RMRC diagram's systems and says what holds the arm:
+    """Reads a built RMRC diagram (BuildRmrcDiagram's: its exported ports
+    and its systems' services) and says what holds the arm:
     a joint at its limit, the collision guard (which pair, how close), a
     target out of reach (by how much), the driver refusing or stopping
     (why), the gamepad holding. ``check(t)`` prints one line per change
     (a reason that starts or ends, not every step) and, with ``meshcat``,
     shows each current reason as a button in the page, labelled with it."""
 
-    def __init__(self, diagram, context, scenario, workspace, meshcat=None,
+    def __init__(self, build, context, scenario, workspace, meshcat=None,
                  out=None):
+        self._diagram = build.diagram
+        self._systems = build.systems
         self._context = context
+        self._diagram_context = build.diagram.GetMyContextFromRoot(context)
         self._out = out if out is not None else sys.stdout
         self._meshcat = meshcat
         self._workspace = workspace
-        self._systems = {system.get_name(): system
-                         for system in diagram.GetSystems()}
         limits = scenario.jinv.joint_limits
         self._held_margin = 0.0 if limits is None else np.deg2rad(
             limits.margin_deg)
         self._safety = (scenario.collision.safety_distance_mm
                         if scenario.collision is not None else None)
         # The target's reach matters when the hand follows it.
-        self._target_name = (TargetName(scenario)
-                             if np.any(scenario.mixer.cartesian) else None)
+        self._follows_target = bool(np.any(scenario.mixer.cartesian))
+        self._hardware = self._diagram.HasOutputPort("driver_state")
         self._shown = {}
         self._labels = []
 
-    def _port(self, system_name, port_name):
-        system = self._systems[system_name]
-        return system.GetOutputPort(port_name).Eval(
-            system.GetMyContextFromRoot(self._context))
+    def _port(self, name):
+        """The diagram's exported output ``name`` now."""
+        return self._diagram.GetOutputPort(name).Eval(self._diagram_context)
 
     def reasons(self) -> dict:
         """{(kind, detail): (words, label)} of what holds the arm now: the
@@ -65,11 +66,8 @@ class ArmStatus:
         reason at a time (a joint's limit, the guard, the reach, the pad,
         the driver)."""
         reasons = {}
-        arm_name = "vel_7dof" if "vel_7dof" in self._systems else "pa10vel"
-        arm = self._systems[arm_name]
-        arm_context = arm.GetMyContextFromRoot(self._context)
-        th = arm.GetOutputPort("th").Eval(arm_context)
-        vel = arm.GetInputPort("vel").Eval(arm_context)
+        th = self._port("th")
+        vel = self._port("vel")
         states = JointStates(th, vel, self._held_margin)
         for name, state, angle, limit in zip(JOINT_NAMES, states, th,
                                              POSITION_LIMITS):
@@ -78,8 +76,8 @@ class ArmStatus:
                     f"{name} held at its limit ({np.rad2deg(angle):+.1f}°, "
                     f"limit ±{np.rad2deg(limit):.0f}°)",
                     f"{name} at its limit")
-        if "guard" in self._systems:
-            guard = self._systems["guard"]
+        guard = self._systems.guard
+        if guard is not None:
             guard_context = guard.GetMyContextFromRoot(self._context)
             mode = guard.mode(guard_context)
             if mode != PASSES:
@@ -94,8 +92,8 @@ class ArmStatus:
                     + f" (safety {self._safety:g} mm)",
                     f"guard {GUARD_LABELS.get(mode, 'stopped')}"
                     + (f": {first}" if first else ""))
-        if self._target_name is not None:
-            target = self._port(self._target_name, "frame")
+        if self._follows_target:
+            target = self._port("target")
             short = self._workspace.shortfall(target[9:])
             if short > 0:
                 reasons[("reach", "")] = (
@@ -103,15 +101,15 @@ class ArmStatus:
                     f"{self._workspace.reach:.0f} mm from the shoulder, above "
                     f"z = {self._workspace.floor:.0f} mm)",
                     "target out of reach")
-        if "gamepad" in self._systems:
-            pad = self._systems["gamepad"]
+        pad = self._systems.move
+        if isinstance(pad, GamepadTarget):
             pad_context = pad.GetMyContextFromRoot(self._context)
             status = pad.status(pad_context)
             if status != MOVING:
                 reasons[("gamepad", status)] = (pad.StatusText(pad_context),
                                                 STATUS_LABELS[status])
-        if arm_name == "pa10vel":
-            fresh, state, fault = self._port("pa10vel", "driver_state")
+        if self._hardware:
+            fresh, state, fault = self._port("driver_state")
             driver = DriverState([fresh, state, fault])
             if driver == DRIVER_REFUSING and \
                     int(state) == lcmt_pa10_status.FAULT:
@@ -138,10 +136,8 @@ class ArmStatus:
     def _driver_message(self) -> str:
         """The words of the driver's latest status (its ``message``: why
         it faulted)."""
-        receiver = self._systems["pa10vel"].GetSubsystemByName(
-            "status_receiver")
-        return receiver.GetInputPort("status").Eval(
-            receiver.GetMyContextFromRoot(self._context)).message
+        arm = self._systems.arm
+        return arm.driver_message(arm.GetMyContextFromRoot(self._context))
 
     def check(self, t):
         reasons = self.reasons()

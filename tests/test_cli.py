@@ -178,15 +178,15 @@ def test_the_page_shows_each_reason_as_a_button():
     from pydrake.geometry import Meshcat
     from pydrake.systems.analysis import Simulator
     from pa10drake.scenario import LoadScenario
-    from pa10drake.station import MakeRmrcDiagram, ReachableWorkspace
+    from pa10drake.station import BuildRmrcDiagram, ReachableWorkspace
     from pa10drake.status import ArmStatus
     scenario = LoadScenario(text="{target: {poses: [{xyz_mm: [950, 520, 50],"
                                  " rpy_deg: [0, 0, 75]}]}}")
     meshcat = Meshcat()
-    diagram = MakeRmrcDiagram(scenario, meshcat)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(build.diagram)
     out = io.StringIO()
-    status = ArmStatus(diagram, simulator.get_context(), scenario,
+    status = ArmStatus(build, simulator.get_context(), scenario,
                        ReachableWorkspace(scenario), meshcat, out=out)
     for k in range(1, 301):
         simulator.AdvanceTo(0.01 * k)

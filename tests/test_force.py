@@ -13,11 +13,11 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.lcm import LcmInterfaceSystem, LcmSubscriberSystem
 from pydrake.systems.primitives import ConstantVectorSource
 
-from pa10drake.cli import _collect_log
 from pa10drake.frames import frame_from_transform
 from pa10drake.pa10 import TOOL_BODY_NAME
 from pa10drake.scenario import LoadScenario, Pose, Waypoints
-from pa10drake.station import MakeModel, MakeRmrcDiagram, StartHandFrame
+from pa10drake.station import (
+    BuildRmrcDiagram, MakeModel, MakeRmrcDiagram, StartHandFrame)
 from pa10drake.systems import (
     AdmittanceController, CollisionGuard, ForceTorqueReceiver, JacobianInverse,
     Mixer, ProtectiveStop, TaskFrameRotation, WrenchConditioner)
@@ -45,11 +45,12 @@ def hold_start_pose(scenario):
 
 
 def run(scenario, duration=None):
-    diagram = MakeRmrcDiagram(scenario, log=True)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, log=True)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(duration if duration is not None
                         else scenario.duration)
-    return diagram, simulator, _collect_log(diagram, simulator.get_context())
+    return (build.diagram, simulator,
+            build.LogArrays(simulator.get_context()))
 
 
 def guiding(text):
@@ -144,7 +145,8 @@ def test_press_and_slide_on_the_table_holds_10_n_while_sliding_200_mm():
         "frm_ctrl: {k_pv: 0.2}, " + TOUCHABLE_TABLE + ", "
         "force_task: !PressAndSlide {force_n: 10, axis: '-z', "
         "slide_mm: [200, 0, 0], slide_speed_mm_s: 20}}"))
-    diagram = MakeRmrcDiagram(scenario, log=True)
+    build = BuildRmrcDiagram(scenario, log=True)
+    diagram = build.diagram
     simulator = Simulator(diagram)
     context = simulator.get_context()
     plant = diagram.GetSubsystemByName("vel_7dof").plant()
@@ -163,7 +165,7 @@ def test_press_and_slide_on_the_table_holds_10_n_while_sliding_200_mm():
         times.append(t)
         normal.append(total[2])
     times, normal = np.array(times), np.array(normal)
-    log = _collect_log(diagram, context)
+    log = build.LogArrays(context)
     contact = times[np.argmax(normal > 0.5)]
     settled = (times > contact + 1.0)
     assert np.all(np.abs(normal[settled] - 10.0) < 1.0)

@@ -16,9 +16,8 @@ from gamepad_page import (
     INIT_SCRIPT, connect_pad, pad_event_times, schedule_pad, set_pad,
     unplug_pad_later)
 
-from pa10drake.cli import _collect_log
 from pa10drake.scenario import LoadScenario
-from pa10drake.station import MakeRmrcDiagram
+from pa10drake.station import BuildRmrcDiagram
 from pa10drake.systems.gamepad_target import (
     BACK, BUTTON_B, DPAD_LEFT, DPAD_RIGHT, LEFT_BUMPER, LEFT_TRIGGER, LEFT_X,
     LEFT_Y, MOVING, NO_PAD, NO_PAGE, NUM_BUTTONS, PAGES, RELEASED,
@@ -86,11 +85,11 @@ class PadSession:
 
     def __init__(self, page, text=SOONER):
         self.meshcat = Meshcat()
-        self.diagram = MakeRmrcDiagram(LoadScenario(SCENARIO, text=text),
-                                       self.meshcat, log=True)
-        self.simulator = Simulator(self.diagram)
-        self.target = self.diagram.GetSubsystemByName("gamepad")
-        frm_ctrl = self.diagram.GetSubsystemByName("frm_ctrl")
+        self.build = BuildRmrcDiagram(LoadScenario(SCENARIO, text=text),
+                                      self.meshcat, log=True)
+        self.simulator = Simulator(self.build.diagram)
+        self.target = self.build.systems.move
+        frm_ctrl = self.build.systems.frm_ctrl
         self.commands = []
 
         def monitor(context):
@@ -121,7 +120,7 @@ class PadSession:
         return self.simulator.get_context().get_time()
 
     def log(self):
-        return _collect_log(self.diagram, self.simulator.get_context())
+        return self.build.LogArrays(self.simulator.get_context())
 
     def stopped_after(self, wall_time):
         """Seconds from ``wall_time`` until the hand speed frm_ctrl

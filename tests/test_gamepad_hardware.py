@@ -36,9 +36,8 @@ SESSION = textwrap.dedent("""
     from browser import chromium
     from gamepad_page import (
         INIT_SCRIPT, connect_pad, pad_event_times, schedule_pad, set_pad)
-    from pa10drake.cli import _collect_log
     from pa10drake.scenario import LoadScenario
-    from pa10drake.station import MakeRmrcDiagram
+    from pa10drake.station import BuildRmrcDiagram
     from pa10drake.systems.gamepad_target import LEFT_BUMPER, LEFT_X
     # A stick held still for 1.8 s: longer than the real arm's default
     # max_unchanged_s (0.5 s), which the unit tests check.
@@ -46,8 +45,8 @@ SESSION = textwrap.dedent("""
                                  "target: !GamepadTeleop "
                                  "{max_unchanged_s: 3.0}}")
     meshcat = Meshcat()
-    diagram = MakeRmrcDiagram(scenario, meshcat, log=True)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, meshcat, log=True)
+    simulator = Simulator(build.diagram)
     simulator.set_target_realtime_rate(1.0)
     clock = []  # (wall, simulated) at every step
     def monitor(context):
@@ -75,7 +74,7 @@ SESSION = textwrap.dedent("""
         pressed, released = pad_event_times(page)
         browser.close()
     wall, simulated = np.array(clock).T
-    log = _collect_log(diagram, context)
+    log = build.LogArrays(context)
     # The real arm moves in wall time: the log's times as wall clock.
     log["t"] = np.interp(log["t"], simulated, wall)
     np.savez(sys.argv[2], **log, pressed=pressed, released=released)

@@ -14,7 +14,7 @@ from pa10drake.frames import frame_from_transform
 from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import VELOCITY_LIMITS
 from pa10drake.scenario import LoadScenario
-from pa10drake.station import MakeRmrcDiagram
+from pa10drake.station import BuildRmrcDiagram, MakeRmrcDiagram
 from pa10drake.systems import Pa10Hardware
 
 Q0 = np.deg2rad([0, 30, 0, 90, 0, 60, 0])
@@ -179,13 +179,14 @@ def test_the_page_shows_the_drivers_state_at_the_base():
     meshcat = Meshcat()
     scenario = LoadScenario("diagrams/hardware.yaml")
     lcm = DrakeLcm("memq://")
-    diagram = MakeRmrcDiagram(scenario, meshcat, lcm=lcm)
+    build = BuildRmrcDiagram(scenario, meshcat, lcm=lcm)
+    diagram = build.diagram
     builder = DiagramBuilder()
     builder.AddSystem(diagram)
     AddEmulatedDriver(builder, lcm, scenario.initial_positions())
     simulator = Simulator(builder.Build())
     words = io.StringIO()
-    status = ArmStatus(diagram, simulator.get_context(), scenario,
+    status = ArmStatus(build, simulator.get_context(), scenario,
                        ReachableWorkspace(scenario), out=words)
     simulator.AdvanceTo(0.5)
     status.check(0.5)

@@ -8,10 +8,9 @@ import pytest
 
 from pydrake.systems.analysis import Simulator
 
-from pa10drake.cli import _collect_log
 from pa10drake.pa10 import TOOL_BODY_NAME
 from pa10drake.scenario import LoadScenario
-from pa10drake.station import MakeRmrcDiagram
+from pa10drake.station import BuildRmrcDiagram
 from pa10drake.systems.admittance_controller import (
     APPROACHING, ENDED, NO_CONTACT, RETRACTED, RETRACTING, RUNNING, WAITING)
 
@@ -20,16 +19,16 @@ PRESS = "diagrams/press_and_slide.yaml"
 
 def press(text, **kwargs):
     scenario = LoadScenario(PRESS, text=text)
-    diagram = MakeRmrcDiagram(scenario, log=True)
-    simulator = Simulator(diagram)
-    controller = diagram.GetSubsystemByName("force_ctrl")
-    return (scenario, diagram, simulator, controller,
+    build = BuildRmrcDiagram(scenario, log=True)
+    simulator = Simulator(build.diagram)
+    controller = build.systems.force.controller
+    return (scenario, build, simulator, controller,
             controller.GetMyContextFromRoot(simulator.get_context()))
 
 
-def table_push(diagram, context):
+def table_push(build, context):
     """The table's push on the tool (N, world z), from Drake's contact."""
-    plant = diagram.GetSubsystemByName("vel_7dof").plant()
+    plant = build.systems.arm.plant()
     results = plant.get_contact_results_output_port().Eval(
         plant.GetMyContextFromRoot(context))
     total = 0.0
@@ -42,15 +41,15 @@ def table_push(diagram, context):
 
 
 def test_the_tool_backs_off_retract_mm_at_the_end_leaving_no_force():
-    scenario, diagram, simulator, controller, ctx = press(
+    scenario, build, simulator, controller, ctx = press(
         "{force_task: !PressAndSlide {slide_mm: [40, 0, 0], "
         "retract_mm: 20}}")
     context = simulator.get_context()
     simulator.AdvanceTo(4.0)
     assert controller.phase(ctx) == RUNNING
-    pressing = table_push(diagram, context)
+    pressing = table_push(build, context)
     assert pressing == pytest.approx(10.0, abs=1.0)
-    pressed_z = context.get_time(), _collect_log(diagram, context)[
+    pressed_z = context.get_time(), build.LogArrays(context)[
         "frame"][-1, 11]
     controller.retract(ctx)
     assert controller.phase(ctx) == RETRACTING
@@ -60,13 +59,13 @@ def test_the_tool_backs_off_retract_mm_at_the_end_leaving_no_force():
         simulator.AdvanceTo(t)
     assert controller.phase(ctx) == RETRACTED
     simulator.AdvanceTo(t + 0.5)  # the arm comes to rest
-    log = _collect_log(diagram, context)
+    log = build.LogArrays(context)
     z = log["frame"][:, 11]
     lifted = z[-1] - pressed_z[1]
     print(f"pressing {pressing:.2f} N; backed off {lifted:.2f} mm in "
-          f"{t - pressed_z[0]:.2f} s, then {table_push(diagram, context):.3f}"
+          f"{t - pressed_z[0]:.2f} s, then {table_push(build, context):.3f}"
           f" N on the table")
-    assert table_push(diagram, context) == pytest.approx(0.0, abs=0.01)
+    assert table_push(build, context) == pytest.approx(0.0, abs=0.01)
     assert lifted == pytest.approx(20.0, abs=1.0)
     # Backed off along the pressing axis only: x and y at the target's.
     np.testing.assert_allclose(log["frame"][-1, 9:11],
@@ -76,7 +75,7 @@ def test_the_tool_backs_off_retract_mm_at_the_end_leaving_no_force():
 
 def test_an_approach_that_finds_no_surface_gives_up_after_max_approach_mm():
     # The table 300 mm lower: the approach would end in it 300 mm down.
-    scenario, diagram, simulator, controller, ctx = press(
+    scenario, build, simulator, controller, ctx = press(
         "{obstacles: [{name: table, shape: !Box {size_mm: [1600, 1400, "
         "50]}, pose: {xyz_mm: [700, 300, -225]}, touch: true}], "
         "force_task: !PressAndSlide {max_approach_mm: 60, "
@@ -92,7 +91,7 @@ def test_an_approach_that_finds_no_surface_gives_up_after_max_approach_mm():
     assert controller.phase(ctx) == NO_CONTACT
     assert "no contact within 60 mm" in controller.PhaseText(ctx)
     simulator.AdvanceTo(t + 2.0)
-    log = _collect_log(diagram, context)
+    log = build.LogArrays(context)
     z = log["frame"][:, 11]
     # From where the approach began (the simulated arm sags first).
     began = z[np.argmax(log["force_vel"][:, 2] != 0.0)]
@@ -106,24 +105,24 @@ def test_an_approach_that_finds_no_surface_gives_up_after_max_approach_mm():
 
 
 def test_the_arm_waits_while_the_sensor_tares_then_approaches():
-    scenario, diagram, simulator, controller, ctx = press(
+    scenario, build, simulator, controller, ctx = press(
         "{force_sensor: {tare_at_s: 1.0}}")
     context = simulator.get_context()
     simulator.AdvanceTo(0.9)
     assert controller.phase(ctx) == WAITING
     # The force loop sends nothing and the target is the start pose (the
     # simulated arm's own sag under gravity is frm_ctrl's to hold).
-    log = _collect_log(diagram, context)
+    log = build.LogArrays(context)
     assert np.all(log["force_vel"] == 0.0)
     assert np.all(log["target"] == log["frame"][0])
     simulator.AdvanceTo(1.2)
     assert controller.phase(ctx) in (APPROACHING, RUNNING)
-    log = _collect_log(diagram, context)
+    log = build.LogArrays(context)
     assert np.any(log["force_vel"][log["t"] > 1.0, 2] < 0.0)
 
 
 def test_a_task_that_never_started_ends_with_nothing_to_back_off():
-    scenario, diagram, simulator, controller, ctx = press(
+    scenario, build, simulator, controller, ctx = press(
         "{force_sensor: {tare_at_s: 5.0}}")
     simulator.AdvanceTo(0.5)
     controller.retract(ctx)

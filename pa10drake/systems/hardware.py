@@ -146,5 +146,12 @@ class Pa10Hardware(Diagram):
     def lcm(self) -> DrakeLcm:
         return self._lcm
 
+    def driver_message(self, context) -> str:
+        """The ``message`` of the driver's latest status (why it faulted or
+        refused), in this diagram's ``context``."""
+        receiver_context = self.GetSubsystemContext(self._receiver, context)
+        return self._receiver.GetInputPort("status").Eval(
+            receiver_context).message
+
     def session_id(self) -> int:
         return self._session_id
