@@ -34,8 +34,9 @@ driver does, for ``ticks`` ticks. The checks and their bounds:
   (0.01 rad/s).
 - ``motion`` (only when asked): W2 moved ``MOTION_ANGLE`` (1 deg) at
   ``MOTION_SPEED`` (0.05 rad/s) away from its nearer limit and back through
-  the driver's own safety logic (DriverCore): it moved the commanded way
-  by 1 deg within 10 %, its velocity reading followed the command within
+  the driver's own safety logic (DriverCore), each leg ended on the
+  measured angle (so late ticks do not change where it ends): it moved the
+  commanded way by 1 deg within 10 %, its velocity reading followed the command within
   20 %, no other joint moved more than STILL_ANGLE, and it came back within
   STILL_ANGLE.
 - ``close``: ``close()`` returned without raising.
@@ -375,6 +376,16 @@ def _valid_position_limits(backend, limit_check):
     return _vector(backend.position_limits)
 
 
+def _lag(backend) -> float:
+    """The backend's tracking time constant (s), 0 if it gives none."""
+    value, error = _property(backend, "tracking_time_constant")
+    try:
+        tau = float(value)
+    except (TypeError, ValueError):
+        return 0.0
+    return tau if not error and 0 < tau <= MAX_TIME_CONSTANT else 0.0
+
+
 def _wait_until(deadline):
     delay = deadline - time.monotonic()
     if delay > 0:
@@ -418,14 +429,25 @@ def _motion_check(backend, period) -> Check:
                      f"{np.rad2deg(q0[j]):.2f} deg has less than "
                      f"{np.rad2deg(MOTION_ROOM):g} deg to its limit")
     leg = MOTION_ANGLE / MOTION_SPEED
-    # (duration s, W2's velocity): out, hold, back, hold.
-    phases = [(0.1, 0.0), (leg, sign * MOTION_SPEED), (0.3, 0.0),
-              (leg, -sign * MOTION_SPEED), (0.3, 0.0)]
+    # The legs end on the measured angle, not on a count of ticks, so a
+    # late tick (a busy machine) does not leave the joint elsewhere: out
+    # until 1 deg the commanded way, back until at the start, each stopped
+    # a servo lag early (the lagging servo's coast) and given twice its
+    # time. (kind, seconds at most, W2's velocity, the way done when).
+    lead = MOTION_SPEED * _lag(backend)
+    phases = [("hold", 0.1, 0.0, None),
+              ("out", 2 * leg, sign * MOTION_SPEED,
+               lambda q: sign * q >= MOTION_ANGLE - lead),
+              ("hold", 0.3, 0.0, None),
+              ("back", 2 * leg, -sign * MOTION_SPEED,
+               lambda q: sign * q <= lead),
+              ("hold", 0.3, 0.0, None)]
     command = lcmt_pa10_command()
     command.session_id, command.num_joints = 1, NUM_JOINTS
     rows = []  # (phase, q, v)
+    ended = []  # the legs that reached their angle
     deadline = time.monotonic()
-    for phase, (duration, speed) in enumerate(phases):
+    for phase, (kind, duration, speed, done) in enumerate(phases):
         for _ in range(max(1, round(duration / period))):
             _wait_until(deadline)
             deadline += period
@@ -440,6 +462,9 @@ def _motion_check(backend, period) -> Check:
                              f"{joint} moved: {status.message}")
             rows.append((phase, np.array(status.joint_position_measured),
                          np.array(status.joint_velocity_estimated)))
+            if done is not None and done(rows[-1][1][j] - q0[j]):
+                ended.append(kind)
+                break
     phase = np.array([r[0] for r in rows])
     q = np.array([r[1] for r in rows]) - q0
     v = np.array([r[2] for r in rows])
@@ -451,7 +476,7 @@ def _motion_check(backend, period) -> Check:
     speed = sign * v[middle, j].mean()
     others = np.delete(np.abs(q).max(axis=0), j).max()
     problems = []
-    if abs(out - MOTION_ANGLE) > 0.1 * MOTION_ANGLE:
+    if "out" not in ended or abs(out - MOTION_ANGLE) > 0.1 * MOTION_ANGLE:
         problems.append("the way out is not 1 deg the commanded way"
                         + (" (a sign flipped?)" if out < 0 else ""))
     if abs(speed - MOTION_SPEED) > 0.2 * MOTION_SPEED:
