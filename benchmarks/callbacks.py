@@ -54,7 +54,7 @@ import pa10drake.systems  # noqa: E402
 from pa10drake.driver.driver import (  # noqa: E402
     COMMAND_CHANNEL, STATUS_CHANNEL, DriverCore)
 from pa10drake.driver.emulator import EmulatedPa10  # noqa: E402
-from pa10drake.driver.ft_sensor import EmulatedFtSensor  # noqa: E402
+from pa10drake.force.emulated_sensor import EmulatedFtSensor  # noqa: E402
 from pa10drake.lcmtypes import lcmt_pa10_command  # noqa: E402
 from pa10drake.scenario import HardwareArm, LoadScenario, Waypoints  # noqa: E402
 from pa10drake.station import MakeRmrcDiagram  # noqa: E402
@@ -269,7 +269,7 @@ def main():
           f"{' --log' if args.log else ''}")
     instrument(system_classes())
     if args.figure == "kinematic":
-        from pa10drake.systems.joint_integrator import JointIntegrator
+        from pa10drake.rmrc.joint_integrator import JointIntegrator
         instrument([JointIntegrator])
         figure = make_figure()
         per_step_us(figure, 500)  # warm-up

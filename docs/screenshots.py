@@ -28,7 +28,7 @@ from pa10drake.scenario import LoadScenario, Obstacle, Pose, Sphere
 from pa10drake.station import (
     BuildRmrcDiagram, MakeRmrcDiagram, ReachableWorkspace)
 from pa10drake.status import ArmStatus
-from pa10drake.systems.gamepad_target import LEFT_BUMPER, LEFT_Y
+from pa10drake.teleop.gamepad_target import LEFT_BUMPER, LEFT_Y
 
 DOCS = Path(__file__).resolve().parent
 REPO = DOCS.parent

@@ -1,7 +1,6 @@
 """The ``pa10drake`` command."""
 
 import argparse
-import queue
 import signal
 import sys
 import threading
@@ -43,48 +42,6 @@ def _load_scenario(args):
         raise ValueError(f"scenario: duration must be > 0, got "
                          f"{scenario.duration}")
     return scenario
-
-
-def _print_guard_summary(arrays, scenario):
-    """The clearance, and each time the guard pushed the arm out of the
-    safety distance, held a pair under it that no joint can push out, or
-    stopped the arm: in how many steps, when, which pairs (by name, the
-    closest each came), why."""
-    from pa10drake.systems.collision_guard import (
-        HOLDS, MODE_WORDS, PASSES, RECOVERY_DEPTH_MM)
-    active = arrays["active_constraints"]
-    safety = scenario.collision.safety_distance_mm
-    print(f"clearance: smallest {arrays['min_distance'].min():.1f} "
-          f"mm (safety {safety:g} mm); guard constraints active in "
-          f"{np.count_nonzero(active > 0)} of {active.size} steps "
-          f"(at most {int(active.max())} at once), arm stopped by "
-          f"the guard in {np.count_nonzero(active < 0)}")
-    state, t, names = arrays["guard_state"], arrays["t"], arrays["guard_pairs"]
-    modes = state[:, 0].astype(int)
-    distances = np.where(state[:, 1::2] >= 0, state[:, 2::2], np.inf)
-    held_inside = (modes == HOLDS) & (
-        distances.min(axis=1) < safety - RECOVERY_DEPTH_MM)
-    episodes = [(modes == mode, MODE_WORDS[mode])
-                for mode in sorted(set(modes.tolist()) - {PASSES, HOLDS},
-                                   reverse=True)]
-    episodes.append((held_inside, "holds pairs under the safety distance "
-                                  "that no joint can push out"))
-    for steps, words in episodes:
-        steps = np.flatnonzero(steps)
-        if not steps.size:
-            continue
-        closest = {}
-        for row in state[steps]:
-            for pair, distance in zip(row[1::2], row[2::2]):
-                if pair >= 0:
-                    name = str(names[int(pair)])
-                    closest[name] = min(distance, closest.get(name, np.inf))
-        which = ", ".join(f"{name} (closest {distance:.1f} mm)"
-                          for name, distance in sorted(
-                              closest.items(), key=lambda item: item[1]))
-        print(f"guard, in {steps.size} steps between t = {t[steps[0]]:.3f} "
-              f"and {t[steps[-1]]:.3f} s: {words}"
-              + (f": {which}" if which else ""))
 
 
 LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "::1")
@@ -151,94 +108,6 @@ def _waypoint_text(scenario, move, move_context):
         return ""
     return (f"waypoint {move.waypoint_index(move_context) + 1}/"
             f"{len(scenario.target.poses)}")
-
-
-class _ForceEvents:
-    """Prints, as they happen, the wrist sensor's changes of status (the
-    force loop holding for a stale or non-finite reading) and a protective
-    stop, one line per change."""
-
-    def __init__(self, build, context, scenario):
-        from pa10drake.scenario import PressAndSlide
-        force = build.systems.force
-        self._conditioner = force.conditioner
-        self._stop = force.stop
-        self._conditioner_context = self._conditioner.GetMyContextFromRoot(
-            context)
-        self._stop_context = self._stop.GetMyContextFromRoot(context)
-        self._task = None
-        if isinstance(scenario.force_task, PressAndSlide):
-            self._task = force.controller
-            self._task_context = self._task.GetMyContextFromRoot(context)
-        self._status = None
-        self._stopped = ""
-        self._phase = None
-
-    def check(self, t):
-        from pa10drake.systems.wrench_conditioner import (
-            NOT_FINITE, OK, STALE, TARING)
-        status = int(self._conditioner.GetOutputPort("status").Eval(
-            self._conditioner_context)[0])
-        if status != self._status:
-            words = {
-                OK: "ok; the force loop runs",
-                TARING: "taring (keep the arm at rest); the force loop "
-                        "waits",
-                STALE: "reading stale (none within the timeout); the force "
-                       "loop holds (zero)",
-                NOT_FINITE: "reading not finite; the force loop holds "
-                            "(zero)"}[status]
-            print(f"t = {t:.3f} s: force sensor {words}", flush=True)
-            self._status = status
-        if self._task is not None:
-            phase = self._task.phase(self._task_context)
-            if phase != self._phase:
-                print(f"t = {t:.3f} s: press and slide: "
-                      f"{self._task.PhaseText(self._task_context)}",
-                      flush=True)
-                self._phase = phase
-        reason = self._stop.reason(self._stop_context)
-        if reason != self._stopped:
-            print(f"pa10drake: {reason}; the arm is stopped until reset"
-                  if reason else f"t = {t:.3f} s: protective stop reset",
-                  file=sys.stderr, flush=True)
-            self._stopped = reason
-
-
-class _TerminalCommands:
-    """Lines typed in the terminal while a run with the wrist sensor goes
-    on, read by a thread of their own and acted on by ``check``: ``reset``
-    resets a protective stop, as the page's button does."""
-
-    def __init__(self, build, context):
-        self._stop = build.systems.force.stop
-        self._stop_context = self._stop.GetMyContextFromRoot(context)
-        self._lines = queue.Queue()
-        threading.Thread(target=self._read, daemon=True).start()
-        print("type `reset` and Enter here to reset a protective stop",
-              flush=True)
-
-    def _read(self):
-        try:
-            for line in sys.stdin:
-                self._lines.put(line.strip())
-        except (OSError, ValueError):  # no stdin to read (closed, captured)
-            return
-
-    def check(self, t):
-        while not self._lines.empty():
-            line = self._lines.get()
-            if line == "reset":
-                if self._stop.reason(self._stop_context):
-                    self._stop.reset(self._stop_context)
-                    print(f"t = {t:.3f} s: protective stop reset from the "
-                          f"terminal", flush=True)
-                else:
-                    print(f"t = {t:.3f} s: reset: no protective stop to "
-                          f"reset", flush=True)
-            elif line:
-                print(f"unknown command {line!r}: type `reset` and Enter "
-                      f"to reset a protective stop", flush=True)
 
 
 class _Every:
@@ -332,10 +201,12 @@ def _run(simulator, scenario, move, move_context, events=(), *,
 def _execute(args, scenario, *, command) -> int:
     """Builds the scenario's diagram and runs it: `sim` and `hw` alike."""
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
+    from pa10drake.force.report import (
+        ForceEvents, PrintForceSummary, Retract, TerminalCommands)
+    from pa10drake.guard.report import PrintGuardSummary
     from pa10drake.plotting import PlotLog
     from pa10drake.scenario import HardwareArm, PressAndSlide
-    from pa10drake.station import (
-        BuildRmrcDiagram, ReachableWorkspace)
+    from pa10drake.station import BuildRmrcDiagram, ReachableWorkspace
     from pa10drake.status import ArmStatus
 
     hardware = isinstance(scenario.arm, HardwareArm)
@@ -381,15 +252,15 @@ def _execute(args, scenario, *, command) -> int:
     # arm, which must keep real time, every 100 ms.
     events = [_Every(status, 10) if hardware else status]
     if sensing:
-        events += [_ForceEvents(build, context, scenario),
-                   _TerminalCommands(build, context)]
+        events += [ForceEvents(build, context, scenario),
+                   TerminalCommands(build, context)]
 
     start = time.monotonic()
     with _StopRequest() as stop:
         _run(simulator, scenario, move, move_context, events,
              drop_lag=_teleoperated(scenario) and not hardware, stop=stop)
         if isinstance(scenario.force_task, PressAndSlide):
-            _retract(simulator, build, context, scenario, events)
+            Retract(simulator, build, context, scenario, events)
         if hardware:
             _send_zero(build, context, scenario)
     wall = time.monotonic() - start
@@ -414,9 +285,9 @@ def _execute(args, scenario, *, command) -> int:
         print(f"arrivals: {arrivals}; final "
               f"{_waypoint_text(scenario, move, move_context) or 'target'}")
         if "min_distance" in arrays:
-            _print_guard_summary(arrays, scenario)
+            PrintGuardSummary(arrays, scenario)
         if "force_status" in arrays:
-            _print_force_summary(arrays, scenario)
+            PrintForceSummary(arrays, scenario)
         if args.log is not None:
             np.savez(args.log, **arrays)
             print(f"log: {args.log}")
@@ -468,68 +339,6 @@ def _send_zero(build, context, scenario):
     command.num_joints = NUM_JOINTS
     command.joint_velocity = [0.0] * NUM_JOINTS
     arm.lcm().Publish(COMMAND_CHANNEL, command.encode(), t)
-
-
-def _retract(simulator, build, context, scenario, events):
-    """Ends press and slide: the tool backs off retract_mm along the
-    pressing axis before the run ends (so the arm is not left pressing)."""
-    from pa10drake.systems.admittance_controller import ENDED, RETRACTED
-    task = scenario.force_task
-    controller = build.systems.force.controller
-    controller_context = controller.GetMyContextFromRoot(context)
-    controller.retract(controller_context)
-    start = t = context.get_time()
-    # The back-off at the approach speed, and a second for the arm to lag.
-    limit = start + task.retract_mm / task.approach_speed_mm_s + 1.0
-    for checker in events:
-        checker.check(t)
-    while controller.phase(controller_context) not in (RETRACTED, ENDED) \
-            and t < limit:
-        t += 0.01
-        simulator.AdvanceTo(t)
-        for checker in events:
-            checker.check(t)
-    if controller.phase(controller_context) not in (RETRACTED, ENDED):
-        print(f"press and slide: not backed off {task.retract_mm:g} mm "
-              f"within {limit - start:.1f} s", file=sys.stderr, flush=True)
-
-
-def _print_force_summary(arrays, scenario):
-    """The wrist sensor's run in a few lines: readings held back, the
-    protective stop, and with a force task the force error in contact."""
-    from pa10drake.systems.wrench_conditioner import (
-        NOT_FINITE, STALE, TARING)
-    status = arrays["force_status"]
-    print(f"force sensor: {np.count_nonzero(status == STALE)} steps stale, "
-          f"{np.count_nonzero(status == NOT_FINITE)} not finite, "
-          f"{np.count_nonzero(status == TARING)} taring (the force loop "
-          f"holds in all of them); largest external force "
-          f"{np.linalg.norm(arrays['wrench'][:, :3], axis=1).max():.1f} N")
-    stopped = arrays["stopped"]
-    if np.any(stopped > 0):
-        print(f"protective stop from t = "
-              f"{arrays['t'][np.argmax(stopped > 0)]:.3f} s")
-    if "force" not in arrays:
-        return
-    from pa10drake.station import ForceAxes
-    axes = ForceAxes(scenario.force_task) > 0
-    error = (arrays["force"] - arrays["wrench_ref"])[:, axes]
-    reference = arrays["wrench_ref"][:, axes]
-    # In contact: the reference is met within half of it, from the first
-    # time on (hand guiding: the push is the contact).
-    magnitude = np.abs(reference).max(axis=1)
-    touching = np.abs(arrays["force"][:, axes]).max(axis=1) > 0.5 * \
-        np.maximum(magnitude, 1.0)
-    if not np.any(touching):
-        print("force task: no contact")
-        return
-    first = np.argmax(touching)
-    window = error[first:]
-    print(f"force task: contact at t = {arrays['t'][first]:.3f} s; force "
-          f"error while in contact (measured − reference on the force "
-          f"axes): RMS {np.sqrt(np.mean(window ** 2)):.2f}, largest "
-          f"{np.abs(window).max():.2f} (N, N·m); the last second RMS "
-          f"{np.sqrt(np.mean(error[arrays['t'] > arrays['t'][-1] - 1] ** 2)):.2f}")
 
 
 def _count_late_steps(simulator, scenario):
@@ -693,7 +502,7 @@ def main(argv=None) -> int:
         from pa10drake.driver.main import main as driver_main
         return driver_main(argv[1:])
     if argv[:1] == ["ft-sensor"]:
-        from pa10drake.driver.ft_sensor import main as sensor_main
+        from pa10drake.force.emulated_sensor import main as sensor_main
         return sensor_main(argv[1:])
     args = parser.parse_args(argv)
     if args.command is None:

@@ -71,7 +71,7 @@ def PlotLog(log, filename, *, v_m=None, safety_distance=None,
     ax.set_ylabel("hand speed (mm/s)")
     ax.legend(loc="upper right")
     if diagnostics is not None:
-        from pa10drake.systems.jacobian_inverse import DIAGNOSTICS_NAMES
+        from pa10drake.rmrc.jacobian_inverse import DIAGNOSTICS_NAMES
         column = {name: i for i, name in enumerate(DIAGNOSTICS_NAMES)}
         diagnostics = np.asarray(diagnostics)
         ax = axes[4]

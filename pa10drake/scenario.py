@@ -12,6 +12,7 @@ they are used, once: by the systems' constructors when MakeRmrcDiagram
 builds the scenario, each error naming the scenario's field.
 """
 
+import contextlib
 import dataclasses
 from dataclasses import field
 from pathlib import Path
@@ -26,6 +27,40 @@ from pydrake.systems.analysis import SimulatorConfig
 from pa10drake.pa10 import NUM_JOINTS
 
 DEFAULT_LCM_URL = "udpm://239.255.76.67:7667?ttl=0"
+
+
+@contextlib.contextmanager
+def ScenarioField(name):
+    """Names the scenario field in a ValueError raised by a constructor
+    (the builders' manner: every refusal says which field)."""
+    try:
+        yield
+    except ValueError as e:
+        message = str(e)  # constructors' messages start with their name
+        if not message.startswith(name.split(".")[0]):
+            message = f"{name}: {message}"
+        raise ValueError(f"scenario: {message}") from None
+
+
+def ScenarioTransform(pose, name) -> RigidTransform:
+    """``pose.transform()``, a refusal naming the field ``name``."""
+    with ScenarioField(name):
+        return pose.transform()
+
+
+def ToolLoad(tool) -> tuple[float, np.ndarray]:
+    """The tool's mass (kg) and centre of gravity (m, flange frame); a plain
+    Pose is a massless tool."""
+    mass = getattr(tool, "mass_kg", 0.0)
+    com_mm = getattr(tool, "com_mm", [0.0, 0.0, 0.0])
+    with ScenarioField("tool"):
+        com = np.asarray(com_mm, dtype=float)
+        if not (np.isfinite(mass) and mass >= 0):
+            raise ValueError(f"mass_kg must be >= 0, got {mass}")
+        if com.shape != (3,) or not np.all(np.isfinite(com)):
+            raise ValueError(f"com_mm must be 3 finite numbers, got "
+                             f"{com_mm}")
+    return float(mass), com / 1000.0
 
 
 @dataclasses.dataclass

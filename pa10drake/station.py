@@ -5,110 +5,45 @@ The builder dispatches on the scenario's option types: each option's adder
 adds its system and returns the ports it provides, which AddRmrc wires.
 """
 
-import contextlib
 import dataclasses
 
 import numpy as np
 
-from drake import lcmt_force_torque
 from pydrake import geometry
-from pydrake.common import RandomDistribution
-from pydrake.lcm import DrakeLcm
 from pydrake.math import RigidTransform
-from pydrake.systems.framework import (
-    Diagram, DiagramBuilder, InputPort, OutputPort)
-from pydrake.systems.lcm import LcmSubscriberSystem
-from pydrake.systems.primitives import (
-    ConstantVectorSource, LogVectorOutput, RandomSource)
+from pydrake.systems.framework import Diagram, DiagramBuilder, OutputPort
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from pa10drake import log_contract
-from pa10drake.frames import frame_from_transform
+from pa10drake.display.add_display import AddDisplay
+from pa10drake.force import PressAndSlidePath
+from pa10drake.force.add_force_loop import (
+    AddForceLoop, AddTaskFrame, ForceAxes, ForceSystems)
+from pa10drake.guard import CollisionGuard
+from pa10drake.guard.add_collision_guard import AddCollisionGuard
+from pa10drake.hardware import Pa10Hardware
+from pa10drake.hardware.add_hardware_arm import AddHardwareArm
 from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, NUM_JOINTS, POSITION_LIMITS, Pa10Model, MakePa10Model)
+from pa10drake.ports import ArmPorts, JointTaskPorts, TargetPorts
+from pa10drake.rmrc import (
+    ArmSimulator, CoordinateTransform, ElbowSwivel, ForwardKinematics,
+    FrameController, JacobianInverse, JacobianTransform, JointJacobian, Mixer,
+    MoveCommand, PostureTask, ScriptedPushes)
+from pa10drake.rmrc.jacobian_inverse import default_row_scale
 from pa10drake.scenario import (
-    HARDWARE_MAX_UNCHANGED_S, SIMULATION_MAX_UNCHANGED_S, Box,
-    CollisionParams, Cylinder, DynamicArm, ElbowSwing, ForceSensor,
+    Box, CollisionParams, Cylinder, DynamicArm, ElbowSwing, ForceSensor,
     GamepadTeleop, HardwareArm, JointTeleop, JointVelocities, KinematicArm,
-    LoadScenario, Posture, PoseTeleop, PressAndSlide, Scenario, Sphere,
-    Waypoints)
-from pa10drake.systems import (
-    AdmittanceController, ArmSimulator, CollisionGuard, CoordinateTransform,
-    ElbowSwivel, ForceMarkers, ForceTorqueReceiver, ForwardKinematics,
-    FrameController, GamepadTarget, JacobianInverse, JacobianTransform, JointJacobian, Mixer, MoveCommand,
-    Pa10Display, Pa10Hardware, PoseSliders, PostureTask, PressAndSlidePath,
-    ProtectiveStop, ScriptedPushes, TaskFrameRotation, VelocitySliders,
-    WrenchConditioner, WrenchSensor)
-from pa10drake.systems.admittance_controller import AXES
-from pa10drake.systems.collision_guard import PairWords
-from pa10drake.systems.hardware import SharedMessageSerializer
-from pa10drake.systems.jacobian_inverse import default_row_scale
+    LoadScenario, Posture, PoseTeleop, PressAndSlide, Scenario,
+    ScenarioField, ScenarioTransform, Sphere, ToolLoad, Waypoints)
+from pa10drake.teleop import GamepadTarget, PoseSliders
+from pa10drake.teleop.add_teleop import (
+    AddGamepadTeleop, AddJointTeleop, AddPoseTeleop)
 
 # The names of the signals the diagram exports and --log records, in order
 # (pa10drake/log_contract.py declares them, by capability).
 LOGGED_SIGNALS = log_contract.NAMES
-
-
-@contextlib.contextmanager
-def _scenario_field(name):
-    """Names the scenario field in a ValueError raised by a constructor."""
-    try:
-        yield
-    except ValueError as e:
-        message = str(e)  # constructors' messages start with their name
-        if not message.startswith(name.split(".")[0]):
-            message = f"{name}: {message}"
-        raise ValueError(f"scenario: {message}") from None
-
-
-def _transform(pose, name) -> RigidTransform:
-    with _scenario_field(name):
-        return pose.transform()
-
-
-@dataclasses.dataclass
-class ArmPorts:
-    """What an arm adder provides."""
-    system: ArmSimulator | Pa10Hardware
-    vel: InputPort  # the joint velocity command
-    th: OutputPort  # angles for pa10fk, the tasks and jinv
-    display_th: OutputPort  # angles for pa10disp
-    # The model's SceneGraph's query when the arm holds it (the dynamic arm
-    # steps the model's plant, its contacts from that SceneGraph); else
-    # None, and the SceneGraph joins the diagram posed from display_th.
-    query_object: OutputPort | None = None
-
-
-@dataclasses.dataclass
-class JointTaskPorts:
-    """What a joint-task adder provides: j_jacob's joint velocities, and
-    the task's input for the arm's angles (None if it takes none)."""
-    system: object
-    vel: OutputPort
-    th: InputPort | None
-
-
-@dataclasses.dataclass
-class TargetPorts:
-    """What a target adder provides: frm_ctrl's target frame, and move's
-    input for frm_ctrl's state (None for sliders, which do not advance);
-    the input for the current hand frame of a target that starts (or holds)
-    where the hand is (else None)."""
-    system: MoveCommand | PoseSliders | PressAndSlidePath | GamepadTarget
-    frame: OutputPort
-    state: InputPort | None
-    cur_frm: InputPort | None = None
-
-
-@dataclasses.dataclass
-class ForceSystems:
-    """The wrist sensor's systems (see AddRmrc): the sensor (ft_sensor in
-    simulation, ft_receiver on the real arm), ft_cond, force_stop, and with
-    a force task force_ctrl (else None)."""
-    sensor: WrenchSensor | ForceTorqueReceiver
-    conditioner: WrenchConditioner
-    stop: ProtectiveStop
-    controller: AdmittanceController | None
 
 
 @dataclasses.dataclass
@@ -144,7 +79,7 @@ class RmrcSystems:
 def _shape(obstacle, name):
     """The pydrake Shape of a scenario obstacle (m)."""
     config = obstacle.shape
-    with _scenario_field(f"{name}.shape"):
+    with ScenarioField(f"{name}.shape"):
         if isinstance(config, Box):
             size = np.asarray(config.size_mm, dtype=float)
             if size.shape != (3,) or not np.all(np.isfinite(size) & (size > 0)):
@@ -173,7 +108,7 @@ def ObstacleGeometries(scenario: Scenario) -> list:
             raise ValueError(f"scenario: {name}.name: {obstacle.name!r} "
                              f"names another obstacle too")
         obstacles.append((obstacle.name, _shape(obstacle, name),
-                          _transform(obstacle.pose, f"{name}.pose")))
+                          ScenarioTransform(obstacle.pose, f"{name}.pose")))
     return obstacles
 
 
@@ -181,12 +116,12 @@ def MakeModel(scenario: Scenario) -> Pa10Model:
     """The scenario's PA10, parsed once: base at base_in_world, the tool's
     collision capsule, the obstacles; discrete and servoed when the arm is
     dynamic (the arm steps this very plant)."""
-    X_WB = _transform(scenario.base_in_world, "base_in_world")
-    X_FT = _transform(scenario.tool, "tool")
-    tool_mass, tool_com = _tool_load(scenario.tool)
+    X_WB = ScenarioTransform(scenario.base_in_world, "base_in_world")
+    X_FT = ScenarioTransform(scenario.tool, "tool")
+    tool_mass, tool_com = ToolLoad(scenario.tool)
     obstacles = ObstacleGeometries(scenario)
     dynamic = isinstance(scenario.arm, DynamicArm)
-    with _scenario_field("time_step"):
+    with ScenarioField("time_step"):
         if dynamic and not scenario.time_step > 0:
             raise ValueError(f"must be > 0, got {scenario.time_step}")
         return MakePa10Model(
@@ -194,21 +129,6 @@ def MakeModel(scenario: Scenario) -> Pa10Model:
             time_step=scenario.time_step if dynamic else 0.0,
             servoed=dynamic, tool=X_FT, tool_mass=tool_mass,
             tool_com=tool_com, obstacles=obstacles)
-
-
-def _tool_load(tool) -> tuple[float, np.ndarray]:
-    """The tool's mass (kg) and centre of gravity (m, flange frame); a plain
-    Pose is a massless tool."""
-    mass = getattr(tool, "mass_kg", 0.0)
-    com_mm = getattr(tool, "com_mm", [0.0, 0.0, 0.0])
-    with _scenario_field("tool"):
-        com = np.asarray(com_mm, dtype=float)
-        if not (np.isfinite(mass) and mass >= 0):
-            raise ValueError(f"mass_kg must be >= 0, got {mass}")
-        if com.shape != (3,) or not np.all(np.isfinite(com)):
-            raise ValueError(f"com_mm must be 3 finite numbers, got "
-                             f"{com_mm}")
-    return float(mass), com / 1000.0
 
 
 def StartHandFrame(scenario: Scenario, model: Pa10Model | None = None
@@ -219,7 +139,7 @@ def StartHandFrame(scenario: Scenario, model: Pa10Model | None = None
     plant = model.plant
     context = plant.CreateDefaultContext()
     plant.SetPositions(context, scenario.initial_positions())
-    X_FT = _transform(scenario.tool, "tool")
+    X_FT = ScenarioTransform(scenario.tool, "tool")
     return plant.GetFrameByName(FLANGE_FRAME_NAME).CalcPoseInWorld(
         context) @ X_FT
 
@@ -257,7 +177,7 @@ def ReachableWorkspace(scenario: Scenario, model: Pa10Model | None = None
     plant.SetPositions(context, np.zeros(NUM_JOINTS))
     shoulder = plant.GetJointByName("S2").frame_on_child().CalcPoseInWorld(
         context).translation() * 1000.0
-    X_FT = _transform(scenario.tool, "tool")
+    X_FT = ScenarioTransform(scenario.tool, "tool")
     tool = (plant.GetFrameByName(FLANGE_FRAME_NAME).CalcPoseInWorld(context)
             @ X_FT).translation() * 1000.0
     reach = float(np.linalg.norm(tool - shoulder))
@@ -285,13 +205,7 @@ def _half_extents(shape) -> np.ndarray:
 
 def _add_arm(builder, config, scenario, model, lcm, meshcat) -> ArmPorts:
     if isinstance(config, HardwareArm):
-        with _scenario_field("arm"):
-            arm = builder.AddSystem(Pa10Hardware(
-                lcm=lcm if lcm is not None else DrakeLcm(config.lcm),
-                command_period=config.command_period,
-                wait_timeout=config.wait_timeout))
-        th = arm.GetOutputPort("th")
-        return ArmPorts(arm, arm.GetInputPort("vel"), th, th)
+        return AddHardwareArm(builder, config, lcm)
     if not isinstance(config, (KinematicArm, DynamicArm)):
         raise ValueError(f"scenario: arm: unknown option {config!r}")
     dynamic = isinstance(config, DynamicArm)
@@ -299,7 +213,7 @@ def _add_arm(builder, config, scenario, model, lcm, meshcat) -> ArmPorts:
                         and config.mouse_stiffness >= 0):
         raise ValueError(f"scenario: arm: mouse_stiffness must be >= 0, got "
                          f"{config.mouse_stiffness}")
-    with _scenario_field("initial_joint_angles_deg"):
+    with ScenarioField("initial_joint_angles_deg"):
         arm = builder.AddSystem(ArmSimulator(
             mode="dynamic" if dynamic else "kinematic",
             initial_positions=scenario.initial_positions(),
@@ -315,7 +229,7 @@ def _add_arm(builder, config, scenario, model, lcm, meshcat) -> ArmPorts:
 
 def _add_joint_task(builder, config, scenario, model, meshcat
                     ) -> JointTaskPorts:
-    with _scenario_field("joint_task"):
+    with ScenarioField("joint_task"):
         if isinstance(config, JointVelocities):
             velocity = np.asarray(config.velocity, dtype=float)
             if velocity.shape != (NUM_JOINTS,) or not np.all(
@@ -326,13 +240,7 @@ def _add_joint_task(builder, config, scenario, model, meshcat
                 "joint_velocity", ConstantVectorSource(velocity))
             return JointTaskPorts(source, source.get_output_port(), None)
         if isinstance(config, JointTeleop):
-            if meshcat is None:
-                raise ValueError("!JointTeleop needs Meshcat (run without "
-                                 "--no-meshcat)")
-            slider = builder.AddSystem(VelocitySliders(
-                meshcat, home=scenario.initial_positions()))
-            return JointTaskPorts(slider, slider.GetOutputPort("out"),
-                                  slider.GetInputPort("th"))
+            return AddJointTeleop(builder, scenario, meshcat)
         if isinstance(config, Posture):
             # The real arm starts wherever it was left: its posture task
             # holds that posture, so it never moves a still arm.
@@ -356,7 +264,7 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
             raise ValueError(f"scenario: target: !{type(config).__name__} "
                              f"and force_task: !PressAndSlide both set the "
                              f"hand's target; choose one")
-        with _scenario_field("force_task"):
+        with ScenarioField("force_task"):
             path = builder.AddSystem(PressAndSlidePath(
                 StartHandFrame(scenario, model), slide_mm=task.slide_mm,
                 speed_mm_s=task.slide_speed_mm_s, settle_s=task.settle_s,
@@ -364,35 +272,15 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
         return TargetPorts(path, path.GetOutputPort("frame"), None,
                            path.GetInputPort("cur_frm"))
     if isinstance(config, Waypoints):
-        poses = [_transform(pose, f"target.poses[{i}]")
+        poses = [ScenarioTransform(pose, f"target.poses[{i}]")
                  for i, pose in enumerate(config.poses)]
-    with _scenario_field("target"):
-        if isinstance(config, PoseTeleop):
-            if meshcat is None:
-                raise ValueError("!PoseTeleop needs Meshcat (run without "
-                                 "--no-meshcat)")
-            sliders = builder.AddSystem(PoseSliders(
-                meshcat, StartHandFrame(scenario, model),
-                ranges_mm=_slider_ranges(scenario, model)))
-            return TargetPorts(sliders, sliders.GetOutputPort("frame"), None,
-                               sliders.GetInputPort("cur_frm"))
-        if isinstance(config, GamepadTeleop):
-            if meshcat is None:
-                raise ValueError("!GamepadTeleop needs Meshcat (run without "
-                                 "--no-meshcat)")
-            limits = scenario.frm_ctrl
-            pad = builder.AddSystem(GamepadTarget(
-                meshcat, StartHandFrame(scenario, model),
-                max_speed_mm_s=(limits.v_m if config.max_speed_mm_s is None
-                                else config.max_speed_mm_s),
-                max_angular_speed=(limits.v_m / limits.k_pr
-                                   if config.max_angular_speed is None
-                                   else config.max_angular_speed),
-                lookahead=limits.k_pv, deadzone=config.deadzone,
-                deadman=config.deadman, control_frame=config.frame,
-                max_unchanged_s=MaxUnchangedSeconds(scenario)))
-            return TargetPorts(pad, pad.GetOutputPort("frame"), None,
-                               pad.GetInputPort("cur_frm"))
+    if isinstance(config, PoseTeleop):
+        return AddPoseTeleop(builder, meshcat, StartHandFrame(scenario, model),
+                             _slider_ranges(scenario, model))
+    if isinstance(config, GamepadTeleop):
+        return AddGamepadTeleop(builder, config, scenario, meshcat,
+                                StartHandFrame(scenario, model))
+    with ScenarioField("target"):
         if not isinstance(config, Waypoints):
             raise ValueError(f"unknown option {config!r}")
         move = builder.AddSystem(MoveCommand(
@@ -401,16 +289,6 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
             period=scenario.time_step))
         return TargetPorts(move, move.GetOutputPort("frame"),
                            move.GetInputPort("state"))
-
-
-def MaxUnchangedSeconds(scenario: Scenario) -> float:
-    """How long one unchanged reading of the scenario's gamepad drives (s):
-    its max_unchanged_s, by default shorter on the real arm."""
-    value = scenario.target.max_unchanged_s
-    if value is not None:
-        return value
-    return (HARDWARE_MAX_UNCHANGED_S if isinstance(scenario.arm, HardwareArm)
-            else SIMULATION_MAX_UNCHANGED_S)
 
 
 def _slider_ranges(scenario, model) -> list:
@@ -443,6 +321,56 @@ def _make_jinv(params, k_pr, *, force=False) -> JacobianInverse:
         limit_time_constant=limits.time_constant, **layout)
 
 
+def _force_sensor(scenario):
+    """The scenario's wrist sensor (a force task implies the default one),
+    or None; refused on an arm that cannot carry it."""
+    sensor = scenario.force_sensor
+    if sensor is None and scenario.force_task is not None:
+        sensor = ForceSensor()
+    if sensor is not None and isinstance(scenario.arm, KinematicArm):
+        raise ValueError("scenario: force_sensor: the kinematic arm feels "
+                         "nothing; use arm: !DynamicArm {} (or the real "
+                         "arm, !HardwareArm)")
+    if scenario.pushes and not isinstance(scenario.arm, DynamicArm):
+        raise ValueError("scenario: pushes: scripted pushes act on the "
+                         "dynamic arm's plant; use arm: !DynamicArm {}")
+    return sensor
+
+
+def _add_mixer_and_jinv(builder, scenario):
+    """The mixer (the force loop's axes taken from the trajectory's rows)
+    and jinv (its row layout for the hand sequences the mixer stacks)."""
+    task = scenario.force_task
+    force_axes = None if task is None else ForceAxes(task)
+    with ScenarioField("mixer"):
+        cartesian = scenario.mixer.cartesian
+        values = np.asarray(cartesian, dtype=float).reshape(-1)
+        if force_axes is not None and values.size in (1, 6):
+            # The axes the force loop drives leave the trajectory.
+            cartesian = values * (1.0 - force_axes)
+        mixer = builder.AddSystem(Mixer(cartesian_weight=cartesian,
+                                        joint_weight=scenario.mixer.joint,
+                                        force_weight=force_axes))
+    with ScenarioField("jinv"):
+        jinv = builder.AddSystem(_make_jinv(
+            scenario.jinv, scenario.frm_ctrl.k_pr, force=task is not None))
+    return mixer, jinv
+
+
+def _add_pushes(builder, scenario, model, X_FT, arm):
+    """The scenario's scripted pushes on the dynamic arm's tool, or None."""
+    if not scenario.pushes:
+        return None
+    with ScenarioField("pushes"):
+        pushes = builder.AddSystem(ScriptedPushes(
+            model.plant, [(push.t0_s, push.duration_s, push.force_n,
+                           push.torque_nm) for push in scenario.pushes],
+            p_BQ=X_FT.translation()))
+    builder.Connect(pushes.GetOutputPort("applied_spatial_force"),
+                    arm.system.GetInputPort("applied_spatial_force"))
+    return pushes
+
+
 def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
             lcm=None, prefix: str = "") -> RmrcSystems:
     """Adds the RMRC figure to ``builder`` and wires it:
@@ -459,23 +387,14 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     "arm1/", "arm2/"). Raises ValueError naming the scenario field a value
     was refused in."""
     model = MakeModel(scenario)
-    X_WB = _transform(scenario.base_in_world, "base_in_world")
-    X_FT = _transform(scenario.tool, "tool")
+    X_WB = ScenarioTransform(scenario.base_in_world, "base_in_world")
+    X_FT = ScenarioTransform(scenario.tool, "tool")
     task = scenario.force_task
-    sensor = scenario.force_sensor
-    if sensor is None and task is not None:
-        sensor = ForceSensor()
-    if sensor is not None and isinstance(scenario.arm, KinematicArm):
-        raise ValueError("scenario: force_sensor: the kinematic arm feels "
-                         "nothing; use arm: !DynamicArm {} (or the real "
-                         "arm, !HardwareArm)")
-    if scenario.pushes and not isinstance(scenario.arm, DynamicArm):
-        raise ValueError("scenario: pushes: scripted pushes act on the "
-                         "dynamic arm's plant; use arm: !DynamicArm {}")
+    sensor = _force_sensor(scenario)
     named = _PrefixedBuilder(builder, prefix)
     add = named.AddSystem
     target = _add_target(named, scenario.target, scenario, model, meshcat)
-    with _scenario_field("frm_ctrl"):
+    with ScenarioField("frm_ctrl"):
         frm_ctrl = add(FrameController(
             k_pv=scenario.frm_ctrl.k_pv, v_m=scenario.frm_ctrl.v_m,
             k_pr=scenario.frm_ctrl.k_pr,
@@ -483,19 +402,7 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     coord_trans = add(CoordinateTransform(trans=X_WB))
     pa10fk = add(ForwardKinematics(model.plant, tool=X_FT))
     tr_jacob = add(JacobianTransform(trans=X_WB))
-    force_axes = None if task is None else ForceAxes(task)
-    with _scenario_field("mixer"):
-        cartesian = scenario.mixer.cartesian
-        values = np.asarray(cartesian, dtype=float).reshape(-1)
-        if force_axes is not None and values.size in (1, 6):
-            # The axes the force loop drives leave the trajectory.
-            cartesian = values * (1.0 - force_axes)
-        mixer = add(Mixer(cartesian_weight=cartesian,
-                          joint_weight=scenario.mixer.joint,
-                          force_weight=force_axes))
-    with _scenario_field("jinv"):
-        jinv = add(_make_jinv(scenario.jinv, scenario.frm_ctrl.k_pr,
-                              force=task is not None))
+    mixer, jinv = _add_mixer_and_jinv(named, scenario)
     j_jacob = add(JointJacobian())
     arm = _add_arm(named, scenario.arm, scenario, model, lcm, meshcat)
     joint_task = _add_joint_task(named, scenario.joint_task, scenario, model,
@@ -513,7 +420,7 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     connect(pa10fk.GetOutputPort("jacob"), tr_jacob.GetInputPort("jacob"))
     cartesian_rows = tr_jacob.GetOutputPort("y_jacob")
     if task is not None and task.frame == "tool":
-        cartesian_rows = _in_tool_frame(named, "task_frame", cartesian_rows,
+        cartesian_rows = AddTaskFrame(named, "task_frame", cartesian_rows,
                                         coord_trans)
     connect(cartesian_rows, mixer.GetInputPort("cartesian"))
     if joint_task.th is not None:
@@ -533,197 +440,27 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
     guard = None
     command = jinv.GetOutputPort("vel")
     if scenario.collision is not None:
-        touchable = [f"obstacle/{obstacle.name}"
-                     for obstacle in scenario.obstacles if obstacle.touch]
-        with _scenario_field("collision"):
-            guard = add(CollisionGuard(
-                model.plant, model.scene_graph, jinv,
-                safety_distance=scenario.collision.safety_distance_mm,
-                influence_distance=scenario.collision.influence_distance_mm,
-                touchable=touchable))
-        if not isinstance(scenario.arm, HardwareArm):
-            _check_start_clearance(guard, scenario)
-        connect(command, guard.GetInputPort("vel"))
-        connect(mixer.GetOutputPort("out"), guard.GetInputPort("y_jacob"))
-        connect(arm.th, guard.GetInputPort("th"))
+        guard = AddCollisionGuard(
+            named, scenario, model, jinv, command=command,
+            y_jacob=mixer.GetOutputPort("out"), th=arm.th)
         command = guard.GetOutputPort("vel")
     force = None
     if sensor is not None:
-        force = _add_force_loop(named, scenario, sensor, model, arm,
-                                coord_trans, pa10fk, mixer, X_WB, X_FT, lcm,
-                                meshcat)
+        force = AddForceLoop(named, scenario, sensor, model, arm,
+                             coord_trans, pa10fk, mixer, X_WB, X_FT, meshcat)
         connect(command, force.stop.GetInputPort("vel"))
         command = force.stop.GetOutputPort("vel")
         if isinstance(task, PressAndSlide):
             connect(force.controller.GetOutputPort("phase"),
                     target.system.GetInputPort("phase"))
     connect(command, arm.vel)
-    pushes = None
-    if scenario.pushes:
-        with _scenario_field("pushes"):
-            pushes = add(ScriptedPushes(
-                model.plant, [(push.t0_s, push.duration_s, push.force_n,
-                               push.torque_nm) for push in scenario.pushes],
-                p_BQ=X_FT.translation()))
-        connect(pushes.GetOutputPort("applied_spatial_force"),
-                arm.system.GetInputPort("applied_spatial_force"))
+    pushes = _add_pushes(named, scenario, model, X_FT, arm)
     return RmrcSystems(
         move=target.system, frm_ctrl=frm_ctrl, coord_trans=coord_trans,
         pa10fk=pa10fk, tr_jacob=tr_jacob, mixer=mixer, jinv=jinv,
         j_jacob=j_jacob, arm=arm.system, joint_task=joint_task.system,
         guard=guard, query_object=query_object, arm_ports=arm, model=model,
         force=force, pushes=pushes)
-
-
-def _check_start_clearance(guard, scenario):
-    """A simulation starts where the scenario says: refused when a checked
-    pair starts inside the safety distance (the guard would spend the run
-    pushing it out), unless the scenario allows it. The real arm starts
-    where it is; the guard recovers from there."""
-    if scenario.collision.allow_unsafe_start:
-        return
-    pairs = guard.pairs_within_safety(scenario.initial_positions())
-    if not pairs:
-        return
-    safety = guard.safety_distance()
-    more = (f" (and {len(pairs) - 1} more pair{'s' * (len(pairs) > 2)})"
-            if len(pairs) > 1 else "")
-    raise ValueError(
-        f"scenario: initial_joint_angles_deg: "
-        f"{PairWords(*pairs[0])} (safety {safety:g} mm){more}; start "
-        f"elsewhere, move the "
-        f"obstacle, or set collision: {{allow_unsafe_start: true}} to start "
-        f"there on purpose (the guard then pushes the arm out first)")
-
-
-def ForceAxes(task) -> np.ndarray:
-    """The mixer's weights of the force rows (the axes of the control frame
-    the force loop drives)."""
-    with _scenario_field("force_task"):
-        if isinstance(task, PressAndSlide):
-            axis = task.axis.lstrip("+-")
-            if axis not in AXES or len(task.axis) > 2:
-                raise ValueError(f"axis must be one of x y z -x -y -z, got "
-                                 f"{task.axis!r}")
-            axes = np.zeros(6)
-            axes[AXES[axis]] = 1.0
-            return axes
-        axes = np.asarray(task.axes, dtype=float)
-        if axes.shape != (6,) or not np.all((axes >= 0) & (axes <= 1)):
-            raise ValueError(f"axes must be 6 weights in [0, 1], got "
-                             f"{task.axes}")
-        return axes
-
-
-def _in_tool_frame(builder, name, rows, coord_trans):
-    """A hand sequence turned into the tool frame's axes."""
-    rotation = builder.AddNamedSystem(name, TaskFrameRotation())
-    builder.Connect(rows, rotation.GetInputPort("y_jacob"))
-    builder.Connect(coord_trans.GetOutputPort("out"),
-                    rotation.GetInputPort("frame"))
-    return rotation.GetOutputPort("y_jacob")
-
-
-def _admittance(task, X_FT, period) -> AdmittanceController:
-    """force_ctrl for the scenario's force task."""
-    tool = frame_from_transform(X_FT)
-    if isinstance(task, PressAndSlide):
-        if not (np.isfinite(task.force_n) and task.force_n > 0):
-            raise ValueError(f"force_n must be > 0, got {task.force_n}")
-        axis = AXES[task.axis.lstrip("+-")]
-        sign = -1.0 if task.axis.startswith("-") else 1.0
-        # The surface pushes back on the tool against the pressing axis.
-        reference = np.zeros(6)
-        reference[axis] = -sign * task.force_n
-        mass = np.full(6, task.mass)
-        damping = np.full(6, task.damping)
-        return AdmittanceController(
-            control_frame=task.frame, tool=tool, mass=mass, damping=damping,
-            wrench_ref=reference, max_speed_mm_s=task.max_speed_mm_s,
-            max_acceleration_mm_s2=task.max_acceleration_mm_s2,
-            approach_axis=task.axis,
-            approach_speed=task.approach_speed_mm_s,
-            contact_n=task.contact_n, max_approach_mm=task.max_approach_mm,
-            retract_mm=task.retract_mm, period=period)
-    return AdmittanceController(
-        control_frame=task.frame, tool=tool, mass=task.mass,
-        damping=task.damping, stiffness=task.stiffness,
-        damping_ratio=task.damping_ratio,
-        max_speed_mm_s=task.max_speed_mm_s,
-        max_angular_speed=task.max_angular_speed,
-        max_acceleration_mm_s2=task.max_acceleration_mm_s2,
-        max_angular_acceleration=task.max_angular_acceleration,
-        period=period)
-
-
-def _add_force_loop(builder, scenario, sensor, model, arm, coord_trans,
-                    pa10fk, mixer, X_WB, X_FT, lcm, meshcat) -> ForceSystems:
-    """The wrist sensor (the dynamic arm's weld, or LCM from the sensor
-    process on the real arm), ft_cond, force_stop, and with a force task
-    force_ctrl → force_jacob (→ force_frame) → mixer.force."""
-    connect = builder.Connect
-    period = scenario.time_step
-    with _scenario_field("force_sensor"):
-        if isinstance(scenario.arm, HardwareArm):
-            # Decoded once, copied by sharing (not deepcopy) at every step.
-            subscriber = builder.AddNamedSystem(
-                "ft_subscriber", LcmSubscriberSystem(
-                    sensor.lcm_channel,
-                    SharedMessageSerializer(lcmt_force_torque),
-                    arm.system.lcm()))
-            source = builder.AddSystem(ForceTorqueReceiver(
-                poll_period=period))
-            connect(subscriber.get_output_port(),
-                    source.GetInputPort("lcmt_force_torque"))
-        else:
-            source = builder.AddSystem(WrenchSensor(
-                model.plant, bias=sensor.bias, noise_n=sensor.noise_n,
-                noise_nm=sensor.noise_nm))
-            connect(arm.system.GetOutputPort("reaction_forces"),
-                    source.GetInputPort("reaction_forces"))
-            if sensor.noise_n > 0 or sensor.noise_nm > 0:
-                noise = builder.AddNamedSystem("ft_noise", RandomSource(
-                    RandomDistribution.kGaussian, 6, period))
-                connect(noise.get_output_port(), source.GetInputPort("noise"))
-        tool_mass, tool_com = _tool_load(scenario.tool)
-        conditioner = builder.AddSystem(WrenchConditioner(
-            tool=frame_from_transform(X_FT), mass_kg=tool_mass,
-            com_mm=tool_com * 1000.0, filter_hz=sensor.filter_hz,
-            deadband_n=sensor.deadband_n, deadband_nm=sensor.deadband_nm,
-            timeout_s=sensor.timeout_s, tare_at_s=sensor.tare_at_s,
-            period=period))
-        stop = builder.AddSystem(ProtectiveStop(
-            limit_n=sensor.limit_n, limit_nm=sensor.limit_nm, period=period,
-            meshcat=meshcat))
-    connect(source.GetOutputPort("wrench"), conditioner.GetInputPort("wrench"))
-    connect(source.GetOutputPort("sample_time"),
-            conditioner.GetInputPort("sample_time"))
-    connect(coord_trans.GetOutputPort("out"), conditioner.GetInputPort("frame"))
-    connect(conditioner.GetOutputPort("compensated"),
-            stop.GetInputPort("wrench"))
-    task = scenario.force_task
-    controller = None
-    if task is not None:
-        with _scenario_field("force_task"):
-            controller = builder.AddSystem(_admittance(task, X_FT, period))
-        for name in ("wrench", "status"):
-            connect(conditioner.GetOutputPort(name),
-                    controller.GetInputPort(name))
-        connect(coord_trans.GetOutputPort("out"),
-                controller.GetInputPort("frame"))
-        # The force loop's hand velocity as a Jacobian sequence, as
-        # tr_jacob makes the trajectory's.
-        force_jacob = builder.AddNamedSystem(
-            "force_jacob", JacobianTransform(trans=X_WB))
-        connect(controller.GetOutputPort("vel"),
-                force_jacob.GetInputPort("vel"))
-        connect(pa10fk.GetOutputPort("jacob"),
-                force_jacob.GetInputPort("jacob"))
-        rows = force_jacob.GetOutputPort("y_jacob")
-        if task.frame == "tool":
-            rows = _in_tool_frame(builder, "force_frame", rows, coord_trans)
-        connect(rows, mixer.GetInputPort("force"))
-    return ForceSystems(source, conditioner, stop, controller)
 
 
 def _add_geometry(builder, model, arm) -> OutputPort:
@@ -756,58 +493,6 @@ class _PrefixedBuilder:
 
     def Connect(self, source, destination):
         self._builder.Connect(source, destination)
-
-
-def _add_display(builder, systems, scenario, meshcat):
-    """pa10disp on the diagram's SceneGraph."""
-    arm = systems.arm_ports
-    collision = scenario.collision or CollisionParams()
-    limits = scenario.jinv.joint_limits
-    display = builder.AddSystem(Pa10Display(
-        meshcat, base_in_world=scenario.base_in_world.transform(),
-        tool=scenario.tool.transform(), model=systems.model,
-        safety_distance=collision.safety_distance_mm,
-        influence_distance=collision.influence_distance_mm,
-        held_margin=0.0 if limits is None else np.deg2rad(limits.margin_deg),
-        workspace=ReachableWorkspace(scenario, systems.model)))
-    builder.Connect(systems.command(), display.GetInputPort("vel"))
-    if isinstance(systems.arm, Pa10Hardware):
-        builder.Connect(systems.arm.GetOutputPort("driver_state"),
-                        display.GetInputPort("driver_state"))
-    builder.Connect(systems.query_object, display.GetInputPort("query_object"))
-    if systems.guard is not None:
-        builder.Connect(systems.guard.GetOutputPort("shown_pair"),
-                        display.GetInputPort("closest_pair"))
-    builder.Connect(arm.display_th, display.GetInputPort("th"))
-    if not isinstance(scenario.target, Waypoints) or \
-            scenario.target.poses or \
-            isinstance(scenario.force_task, PressAndSlide):
-        builder.Connect(systems.move.GetOutputPort("frame"),
-                        display.GetInputPort("target"))
-    if systems.force is not None:
-        _add_force_markers(builder, systems, scenario, meshcat)
-
-
-def _add_force_markers(builder, systems, scenario, meshcat):
-    """The measured force (and the force loop's reference) as arrows at the
-    sensor, the sensor's state in words in the page."""
-    force = systems.force
-    task = scenario.force_task
-    markers = builder.AddSystem(ForceMarkers(
-        meshcat, tool=frame_from_transform(scenario.tool.transform()),
-        control_frame="world" if task is None else task.frame,
-        newtons_per_metre=50.0))
-    connect = builder.Connect
-    connect(systems.coord_trans.GetOutputPort("out"),
-            markers.GetInputPort("frame"))
-    for name in ("wrench", "status"):
-        connect(force.conditioner.GetOutputPort(name),
-                markers.GetInputPort(name))
-    connect(force.stop.GetOutputPort("stopped"),
-            markers.GetInputPort("stopped"))
-    if force.controller is not None:
-        connect(force.controller.GetOutputPort("wrench_ref"),
-                markers.GetInputPort("wrench_ref"))
 
 
 @dataclasses.dataclass
@@ -864,7 +549,8 @@ def BuildRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
     builder = DiagramBuilder()
     systems = AddRmrc(builder, scenario, meshcat=meshcat, lcm=lcm)
     if meshcat is not None:
-        _add_display(builder, systems, scenario, meshcat)
+        AddDisplay(builder, systems, scenario, meshcat,
+                   ReachableWorkspace(scenario, systems.model))
     loggers = {}
     for signal in log_contract.PresentSignals(systems):
         port = signal.port(systems)

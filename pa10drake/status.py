@@ -7,11 +7,11 @@ import numpy as np
 
 from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import JOINT_NAMES, POSITION_LIMITS
-from pa10drake.systems.collision_guard import (
+from pa10drake.guard.collision_guard import (
     HOLDS, MODE_WORDS, PASSES, RECOVERS, PairWords)
-from pa10drake.systems.gamepad_target import (
+from pa10drake.teleop.gamepad_target import (
     MOVING, STATUS_LABELS, GamepadTarget)
-from pa10drake.systems.limit_markers import (
+from pa10drake.display.limit_markers import (
     AT_LIMIT, DRIVER_OFF, DRIVER_REFUSING, DRIVER_STOPPING, DriverState,
     JointStates)
 

@@ -22,7 +22,7 @@ from pa10drake.station import MakeModel, MakeRmrcDiagram, StartHandFrame
 from pa10drake.systems import (
     SPEC_DEFAULT_CHANNEL, Pa10Display, PoseSliders, VelocitySliders)
 from pa10drake.lcmtypes import lcmt_pa10_status
-from pa10drake.systems.limit_markers import (
+from pa10drake.display.limit_markers import (
     AT_LIMIT, DRIVER_COLOURS, DRIVER_OFF, DRIVER_REFUSING, DRIVER_RUNNING,
     DRIVER_STOPPING, JOINT_COLOURS, SPEED_LIMITED, DriverState)
 

@@ -21,9 +21,9 @@ from pa10drake.station import (
 from pa10drake.systems import (
     AdmittanceController, CollisionGuard, ForceTorqueReceiver, JacobianInverse,
     Mixer, ProtectiveStop, TaskFrameRotation, WrenchConditioner)
-from pa10drake.systems.jacobian_inverse import (
+from pa10drake.rmrc.jacobian_inverse import (
     DIAGNOSTICS_NAMES, default_row_scale)
-from pa10drake.systems.wrench_conditioner import (
+from pa10drake.force.wrench_conditioner import (
     NOT_FINITE, OK, STALE, GravityWrench)
 
 # A start with the tool point 12 mm above the default table's top
@@ -474,7 +474,7 @@ def test_every_scenario_block_of_the_force_guide_builds():
 
 def test_the_pages_reset_button_clears_a_protective_stop_clicked_after_it():
     from pydrake.geometry import Meshcat
-    from pa10drake.systems.protective_stop import RESET_BUTTON
+    from pa10drake.force.protective_stop import RESET_BUTTON
     meshcat = Meshcat()
     stop = ProtectiveStop(limit_n=50.0, meshcat=meshcat)
     context = stop.CreateDefaultContext()

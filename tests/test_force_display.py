@@ -13,10 +13,9 @@ from pydrake.systems.analysis import Simulator
 from browser import chromium
 from test_force import hold_start_pose
 
-from pa10drake.cli import _collect_log
 from pa10drake.scenario import LoadScenario
-from pa10drake.station import MakeRmrcDiagram, StartHandFrame
-from pa10drake.systems.arm_simulator import MOUSE_SPRING_AVAILABLE
+from pa10drake.station import BuildRmrcDiagram, StartHandFrame
+from pa10drake.rmrc.arm_simulator import MOUSE_SPRING_AVAILABLE
 
 pytestmark = [
     pytest.mark.skipif(not MOUSE_SPRING_AVAILABLE,
@@ -65,7 +64,8 @@ def test_ctrl_drag_on_the_tool_pushes_the_hand_under_hand_guiding():
     camera = p_grab + np.array([0.0, -0.8, 0.15])
     meshcat = Meshcat()
     meshcat.SetCameraPose(camera, p_grab)
-    diagram = MakeRmrcDiagram(scenario, meshcat, log=True)
+    build = BuildRmrcDiagram(scenario, meshcat, log=True)
+    diagram = build.diagram
     simulator = Simulator(diagram)
     simulator.Initialize()
     with sync_playwright() as playwright:
@@ -88,7 +88,7 @@ def test_ctrl_drag_on_the_tool_pushes_the_hand_under_hand_guiding():
         released = simulator.get_context().get_time()
         run_for(simulator, 0.8)
         browser.close()
-    log = _collect_log(diagram, simulator.get_context())
+    log = build.LogArrays(simulator.get_context())
     t, force, hand = log["t"], log["force"], log["frame"][:, 9:]
     before = t < pressed
     assert np.abs(force[before, :3]).max() < 0.1

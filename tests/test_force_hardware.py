@@ -7,7 +7,7 @@ import pytest
 
 from test_hardware_processes import NEEDS_NAMESPACE, in_namespace, pa10drake
 
-from pa10drake.systems.wrench_conditioner import NOT_FINITE, OK, STALE
+from pa10drake.force.wrench_conditioner import NOT_FINITE, OK, STALE
 
 # Three real-time processes: run on a quiet machine (CI runs the realtime
 # tests alone, after the suites; beside them one run held RMS 1.9 N).

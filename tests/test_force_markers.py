@@ -10,11 +10,11 @@ from pydrake.math import RigidTransform, RollPitchYaw, RotationMatrix
 from pydrake.systems.analysis import Simulator
 
 from pa10drake.frames import frame_from_transform
-from pa10drake.systems.force_markers import (
+from pa10drake.display.force_markers import (
     FORCE_COLOUR, NOT_OK_COLOUR, STATUS_PREFIXES, STOPPED_COLOUR,
     ForceMarkers, StatusLine)
-from pa10drake.systems.protective_stop import FORCE, RUNNING, TORQUE
-from pa10drake.systems.wrench_conditioner import (
+from pa10drake.force.protective_stop import FORCE, RUNNING, TORQUE
+from pa10drake.force.wrench_conditioner import (
     NOT_FINITE, OK, STALE, TARING)
 
 PREFIX = "pa10disp/force"

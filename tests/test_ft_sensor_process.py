@@ -1,4 +1,4 @@
-"""The emulated wrist force/torque sensor, `pa10drake.driver.ft_sensor`.
+"""The emulated wrist force/torque sensor, `pa10drake.force.emulated_sensor`.
 
 The model is checked in-process; the process across LCM in a network
 namespace (multicast on its own loopback, nothing leaves it): the test's
@@ -19,7 +19,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 
 from dh_model import dh_flange_pose
 from test_hardware_processes import _can_unshare
-from pa10drake.driver.ft_sensor import (
+from pa10drake.force.emulated_sensor import (
     GRAVITY, EmulatedFtSensor, LcmFtSensorLoop)
 from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.scenario import LoadScenario
@@ -217,7 +217,7 @@ RECORDER = textwrap.dedent("""
         lc.subscribe(channel, on_reading)
     sensors = {
         channel: subprocess.Popen(
-            [sys.executable, "-m", "pa10drake.driver.ft_sensor"] + args,
+            [sys.executable, "-m", "pa10drake.force.emulated_sensor"] + args,
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         for channel, (args, _) in config["sensors"].items()}
 

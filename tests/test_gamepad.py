@@ -18,7 +18,7 @@ from gamepad_page import (
 
 from pa10drake.scenario import LoadScenario
 from pa10drake.station import BuildRmrcDiagram
-from pa10drake.systems.gamepad_target import (
+from pa10drake.teleop.gamepad_target import (
     BACK, BUTTON_B, DPAD_LEFT, DPAD_RIGHT, LEFT_BUMPER, LEFT_TRIGGER, LEFT_X,
     LEFT_Y, MOVING, NO_PAD, NO_PAGE, NUM_BUTTONS, PAGES, RELEASED,
     RIGHT_TRIGGER,
@@ -61,7 +61,7 @@ def test_pad_twist_maps_each_control_to_its_axis(control, twist):
 
 
 def test_one_unchanged_reading_drives_half_a_second_on_the_real_arm():
-    from pa10drake.station import MaxUnchangedSeconds
+    from pa10drake.teleop.add_teleop import MaxUnchangedSeconds
     simulated = LoadScenario("diagrams/gamepad_teleop.yaml")
     real = LoadScenario("diagrams/gamepad_teleop.yaml",
                         text="{arm: !HardwareArm {}}")

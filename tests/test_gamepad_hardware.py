@@ -38,7 +38,7 @@ SESSION = textwrap.dedent("""
         INIT_SCRIPT, connect_pad, pad_event_times, schedule_pad, set_pad)
     from pa10drake.scenario import LoadScenario
     from pa10drake.station import BuildRmrcDiagram
-    from pa10drake.systems.gamepad_target import LEFT_BUMPER, LEFT_X
+    from pa10drake.teleop.gamepad_target import LEFT_BUMPER, LEFT_X
     # A stick held still for 1.8 s: longer than the real arm's default
     # max_unchanged_s (0.5 s), which the unit tests check.
     scenario = LoadScenario(text="{arm: !HardwareArm {}, "

@@ -174,7 +174,7 @@ def test_the_page_shows_the_drivers_state_at_the_base():
     from pa10drake.status import ArmStatus
     from pa10drake.driver.driver import COMMAND_CHANNEL
     from pa10drake.lcmtypes import lcmt_pa10_command
-    from pa10drake.systems.limit_markers import (
+    from pa10drake.display.limit_markers import (
         DRIVER_COLOURS, DRIVER_REFUSING, DRIVER_RUNNING)
     meshcat = Meshcat()
     scenario = LoadScenario("diagrams/hardware.yaml")

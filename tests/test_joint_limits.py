@@ -12,7 +12,7 @@ from pa10drake.frames import pack_sequence
 from pa10drake.pa10 import POSITION_LIMITS, VELOCITY_LIMITS
 from pa10drake.scenario import JointLimits, LoadScenario, Pose
 from pa10drake.systems import ForwardKinematics, JacobianInverse
-from pa10drake.systems.jacobian_inverse import DIAGNOSTICS_NAMES, \
+from pa10drake.rmrc.jacobian_inverse import DIAGNOSTICS_NAMES, \
     DiagnosticsNames, default_row_scale
 
 D = {name: i for i, name in enumerate(DIAGNOSTICS_NAMES)}

@@ -16,7 +16,7 @@ from pa10drake import _kernels
 from pa10drake.pa10 import ACCELERATION_LIMITS, POSITION_LIMITS, \
     VELOCITY_LIMITS, MakePa10Model, stopping_speed
 from pa10drake.systems import CollisionGuard, JacobianInverse
-from pa10drake.systems.jacobian_inverse import default_row_scale
+from pa10drake.rmrc.jacobian_inverse import default_row_scale
 
 THRESHOLD, MAX_DAMPING = 20.0, 20.0
 

@@ -9,7 +9,7 @@ import pytest
 
 from test_hardware_processes import NEEDS_NAMESPACE, in_namespace, pa10drake
 
-from pa10drake.systems.wrench_conditioner import OK
+from pa10drake.force.wrench_conditioner import OK
 
 # Three real-time processes: run on a quiet machine (CI runs the realtime
 # tests alone, after the suites).

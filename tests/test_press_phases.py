@@ -11,7 +11,7 @@ from pydrake.systems.analysis import Simulator
 from pa10drake.pa10 import TOOL_BODY_NAME
 from pa10drake.scenario import LoadScenario
 from pa10drake.station import BuildRmrcDiagram
-from pa10drake.systems.admittance_controller import (
+from pa10drake.force.admittance_controller import (
     APPROACHING, ENDED, NO_CONTACT, RETRACTED, RETRACTING, RUNNING, WAITING)
 
 PRESS = "diagrams/press_and_slide.yaml"

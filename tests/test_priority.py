@@ -12,7 +12,7 @@ from pa10drake.scenario import LoadScenario, Posture
 from pa10drake.station import MakeRmrcDiagram
 from pa10drake.systems import (
     ElbowSwivel, ForwardKinematics, JacobianInverse, PostureTask)
-from pa10drake.systems.jacobian_inverse import (
+from pa10drake.rmrc.jacobian_inverse import (
     DIAGNOSTICS_NAMES, DIAGNOSTICS_SIZE)
 
 S = np.diag([1, 1, 1] + [200.0] * 10)  # jinv's row scale (mm per rad)

@@ -11,7 +11,7 @@ from pa10drake import _kernels
 from pa10drake.frames import pack_sequence
 from pa10drake.pa10 import VELOCITY_LIMITS
 from pa10drake.systems import ForwardKinematics, JacobianInverse
-from pa10drake.systems.jacobian_inverse import DIAGNOSTICS_NAMES
+from pa10drake.rmrc.jacobian_inverse import DIAGNOSTICS_NAMES
 
 D = {name: i for i, name in enumerate(DIAGNOSTICS_NAMES)}
 ROW_SCALE = np.r_[1.0, 1.0, 1.0, 200.0, 200.0, 200.0]  # jinv's (mm per rad)

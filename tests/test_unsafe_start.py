@@ -14,7 +14,7 @@ from emulated_driver import HardwareWithEmulatedDriver
 from test_hardware_processes import _can_unshare, in_namespace, pa10drake
 from pa10drake.scenario import LoadScenario
 from pa10drake.station import MakeRmrcDiagram
-from pa10drake.systems.collision_guard import (
+from pa10drake.guard.collision_guard import (
     MODE_WORDS, PASSES, RECOVERS, STOPPED_NOT_FINITE)
 
 SAFETY_MM = 20.0

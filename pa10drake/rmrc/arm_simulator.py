@@ -12,7 +12,7 @@ from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
 from pa10drake.pa10 import (
     ACCELERATION_LIMITS, JOINT_NAMES, NUM_JOINTS, POSITION_LIMITS,
     VELOCITY_LIMITS, MakePa10Model)
-from pa10drake.systems.joint_integrator import JointIntegrator
+from pa10drake.rmrc.joint_integrator import JointIntegrator
 
 MODES = ("kinematic", "dynamic")
 

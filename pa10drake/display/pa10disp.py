@@ -6,9 +6,9 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from pa10drake.frames import IDENTITY_FRAME, transform_from_frame
 from pa10drake.pa10 import BASE_FRAME_NAME, MakePa10Model
-from pa10drake.systems.display_markers import Pa10Markers
-from pa10drake.systems.forward_kinematics import ForwardKinematics
-from pa10drake.systems.limit_markers import LimitMarkers
+from pa10drake.display.markers import Pa10Markers
+from pa10drake.rmrc.forward_kinematics import ForwardKinematics
+from pa10drake.display.limit_markers import LimitMarkers
 
 
 class Pa10Display(Diagram):

@@ -11,8 +11,8 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import LeafSystem, ValueProducer
 
 from pa10drake.frames import transform_from_frame
-from pa10drake.systems.protective_stop import FORCE, RUNNING, TORQUE
-from pa10drake.systems.wrench_conditioner import (
+from pa10drake.force.protective_stop import FORCE, RUNNING, TORQUE
+from pa10drake.force.wrench_conditioner import (
     NOT_FINITE, OK, STALE, STATUS_TEXT, TARING)
 
 CONTROL_FRAMES = ("world", "tool")

@@ -5,7 +5,7 @@ of the real-arm path.
         [--lcm-url U] [--rate-hz HZ] [--stiffness N_PER_M]
         [--damping NS_PER_M] [--seed N] [--duration S] [--nan-after S]
 
-(also ``python -m pa10drake.driver.ft_sensor``). It follows the arm through
+(also ``python -m pa10drake.force.emulated_sensor``). It follows the arm through
 the driver's ``lcmt_pa10_status`` on PA10_STATUS (``joint_position_measured``
 and, for the damping, ``joint_velocity_estimated``) and publishes Drake's
 ``lcmt_force_torque`` on the scenario's ``force_sensor.lcm_channel`` at
@@ -66,7 +66,7 @@ from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import AddPa10, FLANGE_FRAME_NAME, NUM_JOINTS
 from pa10drake.scenario import (
     DEFAULT_LCM_URL, Box, ForceSensor, HardwareArm, LoadScenario)
-from pa10drake.systems.wrench_sensor import cross
+from pa10drake.force.wrench_sensor import cross
 
 GRAVITY = 9.81  # m/s², along world -z
 DEFAULT_RATE_HZ = 1000.0

@@ -5,7 +5,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus
 
 from pa10drake.pa10 import JOINT_NAMES, VELOCITY_LIMITS
-from pa10drake.systems.reset_sliders import ResetSliders
+from pa10drake.teleop.reset_sliders import ResetSliders
 
 # The specification's channel: label, min, max, step, panel size (the last
 # sized the old GUI's window; Meshcat ignores it).

@@ -5,7 +5,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from pa10drake.frames import frame_from_transform
-from pa10drake.systems.admittance_controller import RUNNING
+from pa10drake.force.admittance_controller import RUNNING
 
 # The discrete state: the start frame (12, world, mm), then the time the
 # force loop has pressed with the reading OK (s).

@@ -6,7 +6,7 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, transform_from_frame
-from pa10drake.systems.wrench_sensor import checked_wrench, cross
+from pa10drake.force.wrench_sensor import checked_wrench, cross
 
 # status: what the force loop may do with the reading.
 OK, STALE, NOT_FINITE, TARING = 0, 1, 2, 3

@@ -10,7 +10,7 @@ from pydrake.systems.framework import LeafSystem
 
 from pa10drake import _kernels
 from pa10drake.pa10 import JOINT_NAMES, NUM_JOINTS, TOOL_BODY_NAME
-from pa10drake.systems.cache import WeakValueProducer
+from pa10drake.rmrc.cache import WeakValueProducer
 
 DEFAULT_SAFETY_DISTANCE_MM = 20.0
 DEFAULT_INFLUENCE_DISTANCE_MM = 100.0

@@ -10,7 +10,7 @@ from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, MM_PER_M, validate_frame
 from pa10drake.pa10 import (
     BASE_FRAME_NAME, FLANGE_FRAME_NAME, NUM_JOINTS, MakePa10Plant)
-from pa10drake.systems.cache import PlantContextAllocator, WeakValueProducer
+from pa10drake.rmrc.cache import PlantContextAllocator, WeakValueProducer
 
 
 class _KinematicsValue:

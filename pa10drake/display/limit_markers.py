@@ -11,7 +11,7 @@ from pa10drake.lcmtypes import lcmt_pa10_status
 from pa10drake.pa10 import (
     BASE_FRAME_NAME, JOINT_NAMES, NUM_JOINTS, POSITION_LIMITS,
     VELOCITY_LIMITS)
-from pa10drake.systems.cache import (
+from pa10drake.rmrc.cache import (
     DeclarePlantContextScratch, ScratchPlantContext)
 
 # A joint within this of the bound it is held to counts as at its limit

@@ -6,7 +6,7 @@ from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.framework import BasicVector, EventStatus
 
 from pa10drake.frames import frame_from_rotation_position, validate_frame
-from pa10drake.systems.reset_sliders import ResetSliders
+from pa10drake.teleop.reset_sliders import ResetSliders
 
 HOME_BUTTON = "home"
 STOP_BUTTON = "stop (hold here)"

@@ -13,8 +13,8 @@ from pydrake.systems.lcm import (
 from pa10drake.driver.driver import COMMAND_CHANNEL, STATUS_CHANNEL
 from pa10drake.lcmtypes import lcmt_pa10_command, lcmt_pa10_status
 from pa10drake.scenario import DEFAULT_LCM_URL
-from pa10drake.systems.hardware_command_sender import Pa10CommandSender
-from pa10drake.systems.hardware_status_receiver import Pa10StatusReceiver
+from pa10drake.hardware.command_sender import Pa10CommandSender
+from pa10drake.hardware.status_receiver import Pa10StatusReceiver
 
 
 @functools.cache

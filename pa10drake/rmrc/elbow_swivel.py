@@ -7,7 +7,7 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from pa10drake.pa10 import (
     BASE_FRAME_NAME, NUM_JOINTS, VELOCITY_LIMITS, MakePa10Plant)
-from pa10drake.systems.cache import (
+from pa10drake.rmrc.cache import (
     DeclarePlantContextScratch, ScratchPlantContext)
 
 # Points on the S2, E1 and W1 axes: the origins of the bodies those joints

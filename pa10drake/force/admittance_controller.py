@@ -6,8 +6,8 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, transform_from_frame
-from pa10drake.systems.wrench_conditioner import OK
-from pa10drake.systems.wrench_sensor import checked_wrench, cross
+from pa10drake.force.wrench_conditioner import OK
+from pa10drake.force.wrench_sensor import checked_wrench, cross
 
 FRAMES = ("tool", "world")
 AXES = {"x": 0, "y": 1, "z": 2}

@@ -1,0 +1,158 @@
+"""The force loop in the terminal running `pa10drake sim|hw`: its changes
+as they happen (ForceEvents), `reset` typed there (TerminalCommands), the
+back-off at the end of press and slide (Retract), and its lines in the
+run's summary (PrintForceSummary)."""
+
+import queue
+import sys
+import threading
+
+import numpy as np
+
+from pa10drake.force.add_force_loop import ForceAxes
+from pa10drake.force.admittance_controller import ENDED, RETRACTED
+from pa10drake.force.wrench_conditioner import NOT_FINITE, OK, STALE, TARING
+from pa10drake.scenario import PressAndSlide
+
+
+class ForceEvents:
+    """Prints, as they happen, the wrist sensor's changes of status (the
+    force loop holding for a stale or non-finite reading) and a protective
+    stop, one line per change."""
+
+    def __init__(self, build, context, scenario):
+        force = build.systems.force
+        self._conditioner = force.conditioner
+        self._stop = force.stop
+        self._conditioner_context = self._conditioner.GetMyContextFromRoot(
+            context)
+        self._stop_context = self._stop.GetMyContextFromRoot(context)
+        self._task = None
+        if isinstance(scenario.force_task, PressAndSlide):
+            self._task = force.controller
+            self._task_context = self._task.GetMyContextFromRoot(context)
+        self._status = None
+        self._stopped = ""
+        self._phase = None
+
+    def check(self, t):
+        status = int(self._conditioner.GetOutputPort("status").Eval(
+            self._conditioner_context)[0])
+        if status != self._status:
+            words = {
+                OK: "ok; the force loop runs",
+                TARING: "taring (keep the arm at rest); the force loop "
+                        "waits",
+                STALE: "reading stale (none within the timeout); the force "
+                       "loop holds (zero)",
+                NOT_FINITE: "reading not finite; the force loop holds "
+                            "(zero)"}[status]
+            print(f"t = {t:.3f} s: force sensor {words}", flush=True)
+            self._status = status
+        if self._task is not None:
+            phase = self._task.phase(self._task_context)
+            if phase != self._phase:
+                print(f"t = {t:.3f} s: press and slide: "
+                      f"{self._task.PhaseText(self._task_context)}",
+                      flush=True)
+                self._phase = phase
+        reason = self._stop.reason(self._stop_context)
+        if reason != self._stopped:
+            print(f"pa10drake: {reason}; the arm is stopped until reset"
+                  if reason else f"t = {t:.3f} s: protective stop reset",
+                  file=sys.stderr, flush=True)
+            self._stopped = reason
+
+
+class TerminalCommands:
+    """Lines typed in the terminal while a run with the wrist sensor goes
+    on, read by a thread of their own and acted on by ``check``: ``reset``
+    resets a protective stop, as the page's button does."""
+
+    def __init__(self, build, context):
+        self._stop = build.systems.force.stop
+        self._stop_context = self._stop.GetMyContextFromRoot(context)
+        self._lines = queue.Queue()
+        threading.Thread(target=self._read, daemon=True).start()
+        print("type `reset` and Enter here to reset a protective stop",
+              flush=True)
+
+    def _read(self):
+        try:
+            for line in sys.stdin:
+                self._lines.put(line.strip())
+        except (OSError, ValueError):  # no stdin to read (closed, captured)
+            return
+
+    def check(self, t):
+        while not self._lines.empty():
+            line = self._lines.get()
+            if line == "reset":
+                if self._stop.reason(self._stop_context):
+                    self._stop.reset(self._stop_context)
+                    print(f"t = {t:.3f} s: protective stop reset from the "
+                          f"terminal", flush=True)
+                else:
+                    print(f"t = {t:.3f} s: reset: no protective stop to "
+                          f"reset", flush=True)
+            elif line:
+                print(f"unknown command {line!r}: type `reset` and Enter "
+                      f"to reset a protective stop", flush=True)
+
+
+def Retract(simulator, build, context, scenario, events):
+    """Ends press and slide: the tool backs off retract_mm along the
+    pressing axis before the run ends (so the arm is not left pressing)."""
+    task = scenario.force_task
+    controller = build.systems.force.controller
+    controller_context = controller.GetMyContextFromRoot(context)
+    controller.retract(controller_context)
+    start = t = context.get_time()
+    # The back-off at the approach speed, and a second for the arm to lag.
+    limit = start + task.retract_mm / task.approach_speed_mm_s + 1.0
+    for checker in events:
+        checker.check(t)
+    while controller.phase(controller_context) not in (RETRACTED, ENDED) \
+            and t < limit:
+        t += 0.01
+        simulator.AdvanceTo(t)
+        for checker in events:
+            checker.check(t)
+    if controller.phase(controller_context) not in (RETRACTED, ENDED):
+        print(f"press and slide: not backed off {task.retract_mm:g} mm "
+              f"within {limit - start:.1f} s", file=sys.stderr, flush=True)
+
+
+def PrintForceSummary(arrays, scenario):
+    """The wrist sensor's run in a few lines: readings held back, the
+    protective stop, and with a force task the force error in contact."""
+    status = arrays["force_status"]
+    print(f"force sensor: {np.count_nonzero(status == STALE)} steps stale, "
+          f"{np.count_nonzero(status == NOT_FINITE)} not finite, "
+          f"{np.count_nonzero(status == TARING)} taring (the force loop "
+          f"holds in all of them); largest external force "
+          f"{np.linalg.norm(arrays['wrench'][:, :3], axis=1).max():.1f} N")
+    stopped = arrays["stopped"]
+    if np.any(stopped > 0):
+        print(f"protective stop from t = "
+              f"{arrays['t'][np.argmax(stopped > 0)]:.3f} s")
+    if "force" not in arrays:
+        return
+    axes = ForceAxes(scenario.force_task) > 0
+    error = (arrays["force"] - arrays["wrench_ref"])[:, axes]
+    reference = arrays["wrench_ref"][:, axes]
+    # In contact: the reference is met within half of it, from the first
+    # time on (hand guiding: the push is the contact).
+    magnitude = np.abs(reference).max(axis=1)
+    touching = np.abs(arrays["force"][:, axes]).max(axis=1) > 0.5 * \
+        np.maximum(magnitude, 1.0)
+    if not np.any(touching):
+        print("force task: no contact")
+        return
+    first = np.argmax(touching)
+    window = error[first:]
+    print(f"force task: contact at t = {arrays['t'][first]:.3f} s; force "
+          f"error while in contact (measured − reference on the force "
+          f"axes): RMS {np.sqrt(np.mean(window ** 2)):.2f}, largest "
+          f"{np.abs(window).max():.2f} (N, N·m); the last second RMS "
+          f"{np.sqrt(np.mean(error[arrays['t'] > arrays['t'][-1] - 1] ** 2)):.2f}")
