@@ -11,7 +11,8 @@ from pydrake.systems.framework import OutputPort
 from pydrake.systems.lcm import LcmSubscriberSystem
 from pydrake.systems.primitives import RandomSource
 
-from pa10drake.force.admittance_controller import AXES, AdmittanceController
+from pa10drake.force.admittance_controller import (
+    AdmittanceController, PressingAxis)
 from pa10drake.force.force_torque_receiver import ForceTorqueReceiver
 from pa10drake.force.protective_stop import ProtectiveStop
 from pa10drake.force.task_frame import TaskFrameRotation
@@ -42,12 +43,8 @@ def ForceAxes(task) -> np.ndarray:
     the force loop drives)."""
     with ScenarioField("force_task"):
         if isinstance(task, PressAndSlide):
-            axis = task.axis.lstrip("+-")
-            if axis not in AXES or len(task.axis) > 2:
-                raise ValueError(f"axis must be one of x y z -x -y -z, got "
-                                 f"{task.axis!r}")
             axes = np.zeros(6)
-            axes[AXES[axis]] = 1.0
+            axes[PressingAxis(task.axis)[0]] = 1.0
             return axes
         axes = np.asarray(task.axes, dtype=float)
         if axes.shape != (6,) or not np.all((axes >= 0) & (axes <= 1)):
@@ -72,8 +69,7 @@ def _admittance(task, X_FT, period) -> AdmittanceController:
     if isinstance(task, PressAndSlide):
         if not (np.isfinite(task.force_n) and task.force_n > 0):
             raise ValueError(f"force_n must be > 0, got {task.force_n}")
-        axis = AXES[task.axis.lstrip("+-")]
-        sign = -1.0 if task.axis.startswith("-") else 1.0
+        axis, sign = PressingAxis(task.axis)
         # The surface pushes back on the tool against the pressing axis.
         reference = np.zeros(6)
         reference[axis] = -sign * task.force_n

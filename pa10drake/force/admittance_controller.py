@@ -12,6 +12,15 @@ from pa10drake.force.wrench_sensor import checked_wrench, cross
 FRAMES = ("tool", "world")
 AXES = {"x": 0, "y": 1, "z": 2}
 
+
+def PressingAxis(name) -> tuple[int, float]:
+    """The index (x 0, y 1, z 2) and sign of the pressing axis ``name``:
+    x, y, z, -x, -y or -z (+x etc. too). ValueError naming it otherwise."""
+    text = str(name)
+    if text.lstrip("+-") not in AXES or len(text) > 2:
+        raise ValueError(f"axis must be one of x y z -x -y -z, got {name!r}")
+    return AXES[text[-1]], -1.0 if text[0] == "-" else 1.0
+
 # The numeric parameter vector's layout.
 _MASS, _DAMPING, _STIFFNESS, _REFERENCE = (slice(0, 6), slice(6, 12),
                                            slice(12, 18), slice(18, 24))
@@ -143,11 +152,10 @@ class AdmittanceController(LeafSystem):
                 raise ValueError(f"force_ctrl: {e}") from None
         axis, sign = -1, 1.0
         if approach_axis is not None:
-            name = str(approach_axis)
-            if name.lstrip("+-") not in AXES or len(name) > 2:
-                raise ValueError(f"force_ctrl: axis must be one of x y z -x "
-                                 f"-y -z, got {approach_axis!r}")
-            axis, sign = AXES[name[-1]], -1.0 if name[0] == "-" else 1.0
+            try:
+                axis, sign = PressingAxis(approach_axis)
+            except ValueError as e:
+                raise ValueError(f"force_ctrl: {e}") from None
         values = np.zeros(_PARAMS)
         values[_APPROACH_AXIS], values[_APPROACH_SIGN] = axis, sign
         self._params = self.DeclareNumericParameter(BasicVector(
