@@ -201,10 +201,7 @@ def _run(simulator, scenario, move, move_context, events=(), *,
 def _execute(args, scenario, *, command) -> int:
     """Builds the scenario's diagram and runs it: `sim` and `hw` alike."""
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-    from pa10drake.force.report import (
-        ForceEvents, PrintForceSummary, Retract, TerminalCommands)
-    from pa10drake.guard.report import PrintGuardSummary
-    from pa10drake.plotting import PlotLog
+    from pa10drake.force.report import ForceEvents, Retract, TerminalCommands
     from pa10drake.scenario import HardwareArm, PressAndSlide
     from pa10drake.station import BuildRmrcDiagram, ReachableWorkspace
     from pa10drake.status import ArmStatus
@@ -228,16 +225,7 @@ def _execute(args, scenario, *, command) -> int:
     if hardware:
         print(f"waiting for the PA10 driver on {scenario.arm.lcm.lcm_url} "
               f"...", flush=True)
-    try:
-        simulator.Initialize()
-    except RuntimeError as e:
-        if "Timed out" not in str(e):
-            raise
-        raise ValueError(
-            f"no status from the PA10 driver on PA10_STATUS at "
-            f"{scenario.arm.lcm.lcm_url} within {scenario.arm.wait_timeout} s; "
-            f"is `pa10drake driver` (--emulate or --backend) running?"
-        ) from None
+    _initialize(simulator, scenario)
     context = simulator.get_context()
     move = build.systems.move
     move_context = move.GetMyContextFromRoot(context)
@@ -280,26 +268,51 @@ def _execute(args, scenario, *, command) -> int:
         print(f"replay: {args.record}")
 
     if want_log:
-        arrays = build.LogArrays(context)
-        arrivals = int(np.sum(np.diff(arrays["state"]) > 0.5))
-        print(f"arrivals: {arrivals}; final "
-              f"{_waypoint_text(scenario, move, move_context) or 'target'}")
-        if "min_distance" in arrays:
-            PrintGuardSummary(arrays, scenario)
-        if "force_status" in arrays:
-            PrintForceSummary(arrays, scenario)
-        if args.log is not None:
-            np.savez(args.log, **arrays)
-            print(f"log: {args.log}")
-        if getattr(args, "plot", None) is not None:
-            PlotLog(arrays, args.plot, v_m=scenario.frm_ctrl.v_m,
-                    safety_distance=None if scenario.collision is None
-                    else scenario.collision.safety_distance_mm,
-                    title=f"pa10drake {command} "
-                          f"{args.scenario or '(default)'}")
-            print(f"plot: {args.plot}")
+        _write_log(args, scenario, build, context, command)
     _wait_for_ctrl_c(meshcat)
     return 0
+
+
+def _write_log(args, scenario, build, context, command):
+    """The run's summary lines (arrivals, each capability's), then the
+    --log npz and the --plot picture."""
+    from pa10drake.force.report import PrintForceSummary
+    from pa10drake.guard.report import PrintGuardSummary
+    from pa10drake.plotting import PlotLog
+    arrays = build.LogArrays(context)
+    arrivals = int(np.sum(np.diff(arrays["state"]) > 0.5))
+    move = build.systems.move
+    waypoint = _waypoint_text(scenario, move,
+                              move.GetMyContextFromRoot(context))
+    print(f"arrivals: {arrivals}; final {waypoint or 'target'}")
+    if "min_distance" in arrays:
+        PrintGuardSummary(arrays, scenario)
+    if "force_status" in arrays:
+        PrintForceSummary(arrays, scenario)
+    if args.log is not None:
+        np.savez(args.log, **arrays)
+        print(f"log: {args.log}")
+    if getattr(args, "plot", None) is not None:
+        PlotLog(arrays, args.plot, v_m=scenario.frm_ctrl.v_m,
+                safety_distance=None if scenario.collision is None
+                else scenario.collision.safety_distance_mm,
+                title=f"pa10drake {command} {args.scenario or '(default)'}")
+        print(f"plot: {args.plot}")
+
+
+def _initialize(simulator, scenario):
+    """Simulator.Initialize(); on the real arm a driver that never answers
+    is said in words."""
+    try:
+        simulator.Initialize()
+    except RuntimeError as e:
+        if "Timed out" not in str(e):
+            raise
+        raise ValueError(
+            f"no status from the PA10 driver on PA10_STATUS at "
+            f"{scenario.arm.lcm.lcm_url} within {scenario.arm.wait_timeout} s; "
+            f"is `pa10drake driver` (--emulate or --backend) running?"
+        ) from None
 
 
 # The real arm's start further than this (degrees) from the scenario's
