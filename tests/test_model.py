@@ -107,7 +107,11 @@ def test_model_loads_from_an_installed_wheel(wheel, tmp_path):
         names = archive.namelist()
         assert "pa10drake/models/pa10.urdf" in names
         assert "pa10drake/models/package.xml" in names
-        for module in ("systems/hardware.py", "driver/driver.py",
+        # Every room of the package (pyproject's list), with its systems.
+        for module in ("rmrc/jacobian_inverse.py", "guard/collision_guard.py",
+                       "force/wrench_conditioner.py", "teleop/gamepad_target.py",
+                       "display/pa10disp.py", "hardware/pa10vel.py",
+                       "systems/__init__.py", "driver/driver.py",
                        "lcmtypes/lcmt_pa10_status.py"):
             assert f"pa10drake/{module}" in names
         # The compiled per-step arithmetic is in the wheel.
