@@ -31,7 +31,12 @@ KERNEL(wrench_step);
 KERNEL(admittance_step);
 KERNEL(stop_step);
 KERNEL(task_frame_rows);
+KERNEL(tool_weight);
+KERNEL(tool_point_wrench);
 
 #undef KERNEL
+
+/* wrench.c: ft_cond's status values, the module's FT_OK ... FT_TARING. */
+int add_wrench_constants(PyObject *module);
 
 #endif

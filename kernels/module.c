@@ -61,6 +61,11 @@ static PyMethodDef methods[] = {
      "stop_step(wrench, limits, t, state)"},
     {"task_frame_rows", (PyCFunction)(void (*)(void))task_frame_rows,
      METH_FASTCALL, "task_frame_rows(y_jacob, frame, out)"},
+    {"tool_weight", (PyCFunction)(void (*)(void))tool_weight, METH_FASTCALL,
+     "tool_weight(params, R_WT, R_TS, out): the tool's weight on the sensor"},
+    {"tool_point_wrench", (PyCFunction)(void (*)(void))tool_point_wrench,
+     METH_FASTCALL, "tool_point_wrench(wrench_S, frame, R_TS, p_ST, "
+     "tool_frame, out)"},
     {NULL, NULL, 0, NULL},
 };
 
@@ -71,5 +76,10 @@ static struct PyModuleDef module = {
 
 PyMODINIT_FUNC PyInit__kernels(void)
 {
-    return PyModule_Create(&module);
+    PyObject *m = PyModule_Create(&module);
+    if (m != NULL && add_wrench_constants(m) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
 }

@@ -2,8 +2,11 @@
  * wrench (wrench_step: gravity compensation, tare, filter, deadband, stale
  * and non-finite readings), force_ctrl's admittance (admittance_step: the
  * mass-damper-spring velocity, the approach until contact, acceleration and
- * speed caps), force_stop's latch (stop_step) and the task frame's rows
- * (task_frame_rows).
+ * speed caps), force_stop's latch (stop_step), the task frame's rows
+ * (task_frame_rows), and the two rules the Python side shares with these
+ * steps: the tool's weight (tool_weight, ft_cond's tare) and the wrench
+ * about the tool point (tool_point_wrench, force_ctrl's wrench output);
+ * ft_cond's status values are the module's FT_OK ... FT_TARING.
  *
  * Tested by tests/test_force.py:
  *   test_admittance_step_response_matches_the_mass_damper_spring_model,
@@ -27,6 +30,16 @@
  * (6); params = mass, com (3, m), filter_hz, deadband_n, deadband_nm,
  * timeout_s, tare_at_s (< 0: none). */
 enum { FT_OK = 0, FT_STALE = 1, FT_NOT_FINITE = 2, FT_TARING = 3 };
+
+int add_wrench_constants(PyObject *module)
+{
+    return (PyModule_AddIntConstant(module, "FT_OK", FT_OK) < 0 ||
+            PyModule_AddIntConstant(module, "FT_STALE", FT_STALE) < 0 ||
+            PyModule_AddIntConstant(module, "FT_NOT_FINITE",
+                                    FT_NOT_FINITE) < 0 ||
+            PyModule_AddIntConstant(module, "FT_TARING", FT_TARING) < 0)
+        ? -1 : 0;
+}
 #define FT_MEMORY 12
 #define FT_PARAMS 9
 static const double STANDARD_GRAVITY = 9.81; /* Drake's default, m/s² */
@@ -294,6 +307,60 @@ PyObject *admittance_step(PyObject *self, PyObject *const *args,
     result = Py_None;
 done:
     release(b, 8);
+    return result;
+}
+
+/* tool_weight(params, R_WT, R_TS, out): the tool's weight on the sensor
+ * (6, sensor frame) for ft_cond's params, the one rule ft_cond's tare and
+ * its step both use. */
+PyObject *tool_weight(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (check_count(nargs, 4, "tool_weight") < 0) {
+        return NULL;
+    }
+    Buffer b[4] = {{{0}}};
+    PyObject *result = NULL;
+    const double *p = vector(args[0], &b[0], 0, FT_PARAMS, "params", NULL);
+    const double *R_WT = p ? vector(args[1], &b[1], 0, 9, "R_WT", NULL) : NULL;
+    const double *R_TS = R_WT ? vector(args[2], &b[2], 0, 9, "R_TS", NULL)
+                              : NULL;
+    double *out = R_TS ? vector(args[3], &b[3], 1, 6, "out", NULL) : NULL;
+    if (out != NULL) {
+        gravity_wrench(p, R_WT, R_TS, out);
+        Py_INCREF(Py_None);
+        result = Py_None;
+    }
+    release(b, 4);
+    return result;
+}
+
+/* tool_point_wrench(wrench_S, frame, R_TS, p_ST, tool_frame, out): the
+ * sensor's wrench about the tool point in force_ctrl's control frame, the
+ * one rule its output port and its step both use. */
+PyObject *tool_point_wrench(PyObject *self, PyObject *const *args,
+                            Py_ssize_t nargs)
+{
+    if (check_count(nargs, 6, "tool_point_wrench") < 0) {
+        return NULL;
+    }
+    Buffer b[5] = {{{0}}};
+    PyObject *result = NULL;
+    const double *wrench = vector(args[0], &b[0], 0, 6, "wrench_S", NULL);
+    const double *frame = wrench ? vector(args[1], &b[1], 0, 12, "frame",
+                                          NULL) : NULL;
+    const double *R_TS = frame ? vector(args[2], &b[2], 0, 9, "R_TS", NULL)
+                               : NULL;
+    const double *p_ST = R_TS ? vector(args[3], &b[3], 0, 3, "p_ST", NULL)
+                              : NULL;
+    int tool_frame = p_ST ? PyObject_IsTrue(args[4]) : 0;
+    double *out = p_ST && tool_frame >= 0
+        ? vector(args[5], &b[4], 1, 6, "out", NULL) : NULL;
+    if (out != NULL) {
+        control_wrench(wrench, frame, R_TS, p_ST, tool_frame, out);
+        Py_INCREF(Py_None);
+        result = Py_None;
+    }
+    release(b, 5);
     return result;
 }
 

@@ -23,8 +23,7 @@ from pa10drake.systems import (
     Mixer, ProtectiveStop, TaskFrameRotation, WrenchConditioner)
 from pa10drake.rmrc.jacobian_inverse import (
     DIAGNOSTICS_NAMES, default_row_scale)
-from pa10drake.force.wrench_conditioner import (
-    NOT_FINITE, OK, STALE, GravityWrench)
+from pa10drake.force.wrench_conditioner import NOT_FINITE, OK, STALE
 
 # A start with the tool point 12 mm above the default table's top
 # (z = 100 mm), pointing down.
@@ -32,6 +31,15 @@ NEAR_TABLE_DEG = [0, 45, 0, 100, 0, 35, 0]
 TOUCHABLE_TABLE = ("obstacles: [{name: table, shape: !Box {size_mm: "
                    "[1600, 1400, 50]}, pose: {xyz_mm: [700, 300, 75]}, "
                    "touch: true}]")
+
+
+def GravityWrench(mass, com, R_WS) -> np.ndarray:
+    """The reference the compiled tool weight is checked against, written
+    out in numpy: a tool of ``mass`` (kg), its centre of gravity at ``com``
+    (m, sensor frame), on a sensor turned R_WS in the world, under Drake's
+    default gravity: [F_S, com × F_S] in the sensor frame."""
+    F_S = R_WS.T @ (mass * np.array([0.0, 0.0, -9.81]))
+    return np.concatenate([F_S, np.cross(com, F_S)])
 
 
 def hold_start_pose(scenario):

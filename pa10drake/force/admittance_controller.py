@@ -7,7 +7,7 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, transform_from_frame
 from pa10drake.force.wrench_conditioner import OK
-from pa10drake.force.wrench_sensor import checked_wrench, cross
+from pa10drake.force.wrench_sensor import checked_wrench
 
 FRAMES = ("tool", "world")
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -300,17 +300,13 @@ class AdmittanceController(LeafSystem):
             else direction
 
     def _calc_wrench(self, context, output):
-        # The same as the compiled step's: about the tool point, in the
-        # control frame.
-        frame = self._frame.Eval(context)
-        F_S = self._wrench.Eval(context)
-        torque_T = F_S[3:] - cross(self._p_ST, F_S[:3])
-        R_WT = frame[:9].reshape(3, 3)
-        R_CS = self._R_TS.reshape(3, 3)
-        if not self._tool_frame:
-            R_CS = R_WT @ R_CS
-        output.SetFromVector(np.concatenate([R_CS @ F_S[:3],
-                                             R_CS @ torque_T]))
+        # The compiled step's rule: about the tool point, in the control
+        # frame.
+        wrench = np.zeros(6)
+        _kernels.tool_point_wrench(
+            self._wrench.Eval(context), self._frame.Eval(context),
+            self._R_TS, self._p_ST, self._tool_frame, wrench)
+        output.SetFromVector(wrench)
 
     def _update(self, context, discrete_state):
         phase = discrete_state.get_mutable_value(self._phase)

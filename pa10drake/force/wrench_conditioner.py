@@ -6,14 +6,14 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, transform_from_frame
-from pa10drake.force.wrench_sensor import checked_wrench, cross
+from pa10drake.force.wrench_sensor import checked_wrench
 
-# status: what the force loop may do with the reading.
-OK, STALE, NOT_FINITE, TARING = 0, 1, 2, 3
+# status: what the force loop may do with the reading (the compiled step's
+# values, defined there once).
+OK, STALE, NOT_FINITE, TARING = (_kernels.FT_OK, _kernels.FT_STALE,
+                                 _kernels.FT_NOT_FINITE, _kernels.FT_TARING)
 STATUS_TEXT = {OK: "ok", STALE: "stale", NOT_FINITE: "not finite",
                TARING: "taring"}
-# Drake's default gravity (m/s²), world frame.
-GRAVITY_W = np.array([0.0, 0.0, -9.81])
 
 # The numeric parameter vector's layout.
 _MASS, _COM, _FILTER_HZ, _DEADBAND_N, _DEADBAND_NM, _TIMEOUT, _TARE_AT = (
@@ -23,14 +23,6 @@ _PARAMS = 9
 # wrench. The status, the compensated reading and the conditioned wrench are
 # groups of their own, the output ports' (no callback reads them out).
 _BIAS = slice(0, 6)  # then the filtered wrench (6)
-
-
-def GravityWrench(mass, com, R_WS) -> np.ndarray:
-    """The wrench (6) of a tool of ``mass`` (kg) with its centre of gravity
-    at ``com`` (m, sensor frame) on a sensor turned R_WS in the world:
-    [F_S, com × F_S] in the sensor frame."""
-    F_S = R_WS.T @ (mass * GRAVITY_W)
-    return np.concatenate([F_S, cross(com, F_S)])
 
 
 class WrenchConditioner(LeafSystem):
@@ -68,7 +60,8 @@ class WrenchConditioner(LeafSystem):
       outside so that it stays continuous); zero unless OK.
 
     All three are discrete state, the update's (computed in one compiled
-    call, _kernels.wrench_step; GravityWrench is its reference). The bias
+    call, _kernels.wrench_step; the tare takes the tool's weight from the
+    same rule, _kernels.tool_weight). The bias
     is discrete state too: ``tare`` (a service, with the arm at rest)
     sets it from the reading now, less the tool's weight; with
     ``tare_at_s`` (not None) that happens once, at that time. The other
@@ -179,10 +172,11 @@ class WrenchConditioner(LeafSystem):
         return context.get_discrete_state(self._memory).CopyToVector()[_BIAS]
 
     def _gravity(self, context) -> np.ndarray:
-        params = context.get_numeric_parameter(self._params).get_value()
-        R_WT = self._frame.Eval(context)[:9].reshape(3, 3)
-        return GravityWrench(params[_MASS], params[_COM],
-                             R_WT @ self._R_TS.reshape(3, 3))
+        weight = np.zeros(6)
+        _kernels.tool_weight(
+            context.get_numeric_parameter(self._params).get_value(),
+            self._frame.Eval(context)[:9], self._R_TS, weight)
+        return weight
 
     def _update(self, context, discrete_state):
         # Every group starts as the context's; the step writes them.
