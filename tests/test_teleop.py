@@ -65,9 +65,16 @@ def held_input_travel(drop_lag, stall_s=0.5, hold_s=1.0):
 
 def test_a_held_input_moves_the_arm_no_longer_than_it_was_held():
     # Dropping the lag: 1 s of wall time held moves S1 at most 0.5 rad
-    # (plus a step); catching up (Drake's pacing, as the scripted tours
-    # do) would run 1.5 s of simulated time in that second.
+    # (plus a step), however slow the machine (slower only moves it less).
     assert held_input_travel(drop_lag=True) <= 0.5 * 1.0 + 0.01
+
+
+@pytest.mark.realtime
+def test_without_dropping_the_lag_a_held_input_would_move_it_further():
+    # Wall-clock: catching up (Drake's pacing, as the scripted tours do)
+    # runs 1.5 s of simulated time in the held second, on a machine fast
+    # enough to catch up (CI's busy one ran this at 0.42-0.85× real time
+    # and moved 0.57 rad).
     assert held_input_travel(drop_lag=False) > 0.5 * 1.3
 
 
