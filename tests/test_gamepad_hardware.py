@@ -25,6 +25,15 @@ pytestmark = [
                        reason="no Chromium here (apt-get install chromium)"),
 ]
 
+# The page drawn 10 times a second: software WebGL in a Chromium on the
+# two cores the diagram and the driver run on takes one of them at 60 (the
+# pad's times are taken from the server's receipt, not the page's frames).
+SLOW_FRAMES = """
+    const draw = window.requestAnimationFrame.bind(window);
+    window.requestAnimationFrame = callback =>
+        setTimeout(() => draw(callback), 100);
+"""
+
 SESSION = textwrap.dedent("""
     import sys, time
     import numpy as np
@@ -34,6 +43,7 @@ SESSION = textwrap.dedent("""
     from pydrake.systems.analysis import Simulator
     from pydrake.systems.framework import EventStatus
     from browser import chromium
+    from test_gamepad_hardware import SLOW_FRAMES
     from gamepad_page import (
         INIT_SCRIPT, connect_pad, pad_event_times, schedule_pad, set_pad)
     from pa10drake.scenario import LoadScenario
@@ -48,9 +58,11 @@ SESSION = textwrap.dedent("""
     build = BuildRmrcDiagram(scenario, meshcat, log=True)
     simulator = Simulator(build.diagram)
     simulator.set_target_realtime_rate(1.0)
-    clock = []  # (wall, simulated) at every step
+    clock = []  # (wall, simulated, the dead-man button on the server)
     def monitor(context):
-        clock.append((time.time(), context.get_time()))
+        pad = meshcat.GetGamepad()
+        held = pad.index is not None and pad.button_values[LEFT_BUMPER] > 0.5
+        clock.append((time.time(), context.get_time(), held))
         return EventStatus.DidNothing()
     simulator.set_monitor(monitor)
     simulator.Initialize()
@@ -58,12 +70,18 @@ SESSION = textwrap.dedent("""
     with sync_playwright() as playwright:
         browser = playwright.chromium.launch(
             executable_path=chromium(), args=["--no-sandbox", "--disable-gpu"])
-        page = browser.new_page(viewport={"width": 480, "height": 360})
+        # Small: software WebGL renders every frame of the page, on the
+        # cores the diagram and the driver run on.
+        page = browser.new_page(viewport={"width": 160, "height": 120})
         page.add_init_script(INIT_SCRIPT)
+        page.add_init_script(SLOW_FRAMES)
         page.goto(meshcat.web_url())
         simulator.AdvanceTo(1.5)
         connect_pad(page)
-        set_pad(page, axes={LEFT_X: -1.0})  # +y; no dead-man yet
+        # -y, toward the base: +y would stretch the arm straight (its
+        # elbow singularity) within the 2.4 s the page and the server may
+        # take between the press and the release. No dead-man yet.
+        set_pad(page, axes={LEFT_X: 1.0})
         # The page's timers press and release the dead-man button while
         # the simulation runs on undisturbed; the page's start held it up,
         # so its lag is dropped first, as `pa10drake sim` does.
@@ -73,11 +91,15 @@ SESSION = textwrap.dedent("""
         simulator.AdvanceTo(context.get_time() + 4.3)
         pressed, released = pad_event_times(page)
         browser.close()
-    wall, simulated = np.array(clock).T
+    wall, simulated, held = np.array(clock).T
     log = build.LogArrays(context)
     # The real arm moves in wall time: the log's times as wall clock.
     log["t"] = np.interp(log["t"], simulated, wall)
-    np.savez(sys.argv[2], **log, pressed=pressed, released=released)
+    # The server's receipt of the press and of the release (the page, on
+    # the same two cores, draws and sends its pad a frame or more later).
+    received = wall[np.flatnonzero(np.diff(held))[:2] + 1]
+    np.savez(sys.argv[2], **log, pressed=pressed, released=released,
+             received=received, wall=wall, simulated=simulated)
 """)
 
 
@@ -90,6 +112,7 @@ def test_the_pad_drives_the_real_arm_over_lcm_and_stops_on_release(
     tests = Path(__file__).resolve().parent
     result = in_namespace(
         f"{pa10drake('driver', '--emulate', '--duration', '40')} "
+        f"--realtime-priority 40 "
         f"> {tmp_path}/driver.out 2>&1 & DRIVER=$!; sleep 1; "
         f"{sys.executable} {session} {tests} {out}; kill $DRIVER; wait",
         timeout=180)
@@ -101,25 +124,31 @@ def test_the_pad_drives_the_real_arm_over_lcm_and_stops_on_release(
         return hand[min(np.searchsorted(t, time), t.size - 1)]
 
     # The measured hand (the driver's angles through pa10fk; times on the
-    # wall clock, as the arm moves): still before
-    # the dead-man button, +y at v_m (200 mm/s) while it is held (measured
-    # past the emulated arm's start-up), then at rest where it coasted to,
-    # not pulled back.
-    pressed, released = float(data["pressed"]), float(data["released"])
+    # wall clock, as the arm moves): still before the dead-man button, -y
+    # at v_m (200 mm/s) while it is held (measured past the emulated arm's
+    # start-up), then at rest where it coasted to, not pulled back. The
+    # driver runs under SCHED_FIFO, as docs/real_arm.md has a real arm's.
+    assert data["received"].size == 2, data["received"]
+    pressed, released = data["received"]
     still = at(pressed) - hand[0]
     assert np.abs(still).max() < 0.5
-    # The speed: a line through the hand's y in the middle of the motion
-    # (the ends are the page's time stamps; the arm sees them a frame or
-    # so later).
+    # The speed: a line through the hand's y in the middle of the motion,
+    # from the server's receipt of the press and of the release.
     middle = (t > pressed + 0.4) & (t < released - 0.2)
-    speed = np.polyfit(t[middle], hand[middle, 1], 1)[0]
+    speed = -np.polyfit(t[middle], hand[middle, 1], 1)[0]
     assert speed == pytest.approx(200.0, rel=0.05)
-    moved = at(released) - at(pressed + 0.3)
+    moved = at(pressed + 0.3) - at(released)
     assert np.abs(moved[[0, 2]]).max() < 0.05 * moved[1]
-    coasted = at(released + 0.5) - at(released)
+    coasted = at(released) - at(released + 0.5)
     assert 0 <= coasted[1] < 40.0
     rest = hand[t > released + 0.5]
     assert np.ptp(rest, axis=0).max() < 0.5
-    print(f"over LCM: {speed:.1f} mm/s while held, coasted "
-          f"{coasted[1]:.1f} mm after the release, then "
-          f"within {np.ptp(rest, axis=0).max():.2f} mm")
+    wall, simulated = data["wall"], data["simulated"]
+    held = (wall > pressed + 0.4) & (wall < released - 0.2)
+    rate = np.ptp(simulated[held]) / np.ptp(wall[held])
+    page = np.array([data["pressed"], data["released"]])
+    print(f"over LCM: {speed:.1f} mm/s while held ({rate:.2f}x real time), "
+          f"coasted {coasted[1]:.1f} mm after the release, then "
+          f"within {np.ptp(rest, axis=0).max():.2f} mm; the server received "
+          f"the press and the release {np.round(data['received'] - page, 3)}"
+          f" s after the page")

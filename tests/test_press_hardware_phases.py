@@ -46,7 +46,9 @@ def test_nothing_moves_before_the_sensor_then_it_presses_and_backs_off(
     data, output = press(tmp_path, 6.0, sensor_after=2.0)
     t, hand, status = data["t"], data["frame"][:, 9:], data["force_status"]
     first_ok = np.argmax(status == OK)
-    assert t[first_ok] > 1.5
+    # The sensor process starts 2 s after hw's, which spends up to 0.6 s
+    # of them starting (imports, the diagram) on a loaded machine.
+    assert t[first_ok] > 1.0
     still = np.linalg.norm(hand[:first_ok] - hand[0], axis=1).max()
     turned = np.rad2deg(np.abs(data["th"][:first_ok] - data["th"][0]).max())
     assert still < 0.1 and turned < 0.01
