@@ -129,3 +129,39 @@ done:
     release(b, 7);
     return result;
 }
+
+/* joint_bounds(inverse_limits, th, position_limits, limit_time_constant,
+ * low_out, high_out): joint_velocity_bounds for the collision guard; th
+ * None: the speed limits alone. */
+PyObject *joint_bounds(PyObject *self, PyObject *const *args,
+                       Py_ssize_t nargs)
+{
+    if (check_count(nargs, 6, "joint_bounds") < 0) {
+        return NULL;
+    }
+    Buffer b[5] = {{{0}}};
+    Py_ssize_t n = 0;
+    Task task = {0};
+    task.inverse_limits = vector(args[0], &b[0], 0, -1, "inverse_limits",
+                                 &n);
+    int ok = task.inverse_limits != NULL;
+    task.n = (int)n;
+    if (ok && args[1] != Py_None) {
+        task.th = vector(args[1], &b[1], 0, n, "th", NULL);
+        task.position_limits = task.th ? vector(args[2], &b[2], 0, n,
+                                                "position_limits", NULL)
+                                       : NULL;
+        task.limit_time_constant = PyFloat_AsDouble(args[3]);
+        ok = task.position_limits != NULL && !PyErr_Occurred();
+    }
+    double *low = ok ? vector(args[4], &b[3], 1, n, "low", NULL) : NULL;
+    double *high = low ? vector(args[5], &b[4], 1, n, "high", NULL) : NULL;
+    if (high != NULL) {
+        joint_velocity_bounds(&task, low, high);
+    }
+    release(b, 5);
+    if (high == NULL) {
+        return NULL;
+    }
+    Py_RETURN_NONE;
+}

@@ -14,6 +14,7 @@
 #include "arguments.h"
 #include "frames.h"
 #include "methods.h"
+#include "parameters.h"
 
 #include <math.h>
 #include <stdlib.h>
@@ -21,8 +22,8 @@
 
 /* frm_ctrl's law: v = e / k_pv, scaled to v_m when faster, e the position
  * error and k_pr times the rotation error of ref against cur; the state is
- * 1 when |e| <= tolerance. params = (k_pv, v_m, k_pr). v stays zero, the
- * state 0, unless both frames are valid. */
+ * 1 when |e| <= tolerance. params as parameters.h has them (FC_*): k_pv,
+ * v_m, k_pr. v stays zero, the state 0, unless both frames are valid. */
 static double frame_velocity(const double *ref, const double *cur,
                              const double *params, double tolerance,
                              double *v)
@@ -30,7 +31,8 @@ static double frame_velocity(const double *ref, const double *cur,
     if (!frame_is_valid(ref) || !frame_is_valid(cur)) {
         return 0.0;
     }
-    double k_pv = params[0], v_m = params[1], k_pr = params[2];
+    double k_pv = params[FC_K_PV], v_m = params[FC_V_M],
+           k_pr = params[FC_K_PR];
     /* R = R_ref R_curᵀ */
     double R[9];
     for (int r = 0; r < 3; ++r) {
@@ -73,7 +75,8 @@ PyObject *frame_control(PyObject *self, PyObject *const *args,
     const double *ref = vector(args[0], &b[0], 0, 12, "ref_frm", NULL);
     const double *cur = ref ? vector(args[1], &b[1], 0, 12, "cur_frm", NULL)
                             : NULL;
-    const double *p = cur ? vector(args[2], &b[2], 0, 3, "params", NULL)
+    const double *p = cur ? vector(args[2], &b[2], 0, FC_PARAMS, "params",
+                                   NULL)
                           : NULL;
     double tolerance = p ? PyFloat_AsDouble(args[3]) : 0.0;
     double *vel = NULL;

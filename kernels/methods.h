@@ -24,6 +24,7 @@ KERNEL(weight_rows);
 KERNEL(integrate_joints);
 /* jinv.c */
 KERNEL(jinv_solve);
+KERNEL(joint_bounds);
 /* clearance.c */
 KERNEL(clearance_rows);
 /* wrench.c */

@@ -46,6 +46,10 @@ static PyMethodDef methods[] = {
      "jinv_solve(table, row_scale, inverse_limits, inverse_threshold_sq, "
      "max_damping_sq, primary_rows, qdot_out, spectrum_out, th, "
      "position_limits, limit_time_constant) -> (scale, count, clamped)"},
+    {"joint_bounds", (PyCFunction)(void (*)(void))joint_bounds,
+     METH_FASTCALL,
+     "joint_bounds(inverse_limits, th, position_limits, "
+     "limit_time_constant, low_out, high_out): the speeds jinv_solve keeps"},
     {"clearance_rows", (PyCFunction)(void (*)(void))clearance_rows,
      METH_FASTCALL,
      "clearance_rows(chain, th, shapes, pairs, influence, safety, rate, vel, "

@@ -640,6 +640,21 @@ static void position_limit_bounds(const Task *task, double *bound_low,
     }
 }
 
+void joint_velocity_bounds(const Task *task, double *low, double *high)
+{
+    double *bound_low = NULL, *bound_high = NULL;
+    if (task->th != NULL) {
+        position_limit_bounds(task, low, high);
+        bound_low = low;
+        bound_high = high;
+    }
+    for (int c = 0; c < task->n; ++c) {
+        double l = joint_bound(task->inverse_limits, bound_low, c, -1.0);
+        high[c] = joint_bound(task->inverse_limits, bound_high, c, 1.0);
+        low[c] = l;
+    }
+}
+
 /* The joint not yet held furthest past its bound (relative to its speed
  * limit), or -1 when none is past. */
 static int furthest_past_bound(const Task *task, const double *qdot,

@@ -34,4 +34,10 @@ size_t task_work_size(int rows, int n);
 int solve_jinv(const Task *task, double *work, double *qdot,
                double *spectrum, double *velocity_scale, int *clamped);
 
+/* The lowest and highest speed each joint may have (n each): its speed
+ * limit and, with th, no faster toward a position limit than closes the
+ * distance left in limit_time_constant (never a push away from a start
+ * beyond it). The bounds solve_jinv keeps. */
+void joint_velocity_bounds(const Task *task, double *low, double *high);
+
 #endif

@@ -22,13 +22,13 @@
 #include "arguments.h"
 #include "frames.h"
 #include "methods.h"
+#include "parameters.h"
 
 #include <math.h>
 #include <string.h>
 
 /* ft_cond's layouts (wrench_conditioner.py): memory = bias (6), filtered
- * (6); params = mass, com (3, m), filter_hz, deadband_n, deadband_nm,
- * timeout_s, tare_at_s (< 0: none). */
+ * (6); params as parameters.h has them (FT_*). */
 enum { FT_OK = 0, FT_STALE = 1, FT_NOT_FINITE = 2, FT_TARING = 3 };
 
 int add_wrench_constants(PyObject *module)
@@ -41,7 +41,6 @@ int add_wrench_constants(PyObject *module)
         ? -1 : 0;
 }
 #define FT_MEMORY 12
-#define FT_PARAMS 9
 static const double STANDARD_GRAVITY = 9.81; /* Drake's default, m/s² */
 
 /* The tool's weight on the sensor (6, sensor frame S): mass at com (S),
@@ -49,14 +48,14 @@ static const double STANDARD_GRAVITY = 9.81; /* Drake's default, m/s² */
 static void gravity_wrench(const double *params, const double *R_WT,
                            const double *R_TS, double *out)
 {
-    double mass = params[0];
+    double mass = params[FT_MASS_KG];
     for (int j = 0; j < 3; ++j) {
         /* F_S = R_WSᵀ (0, 0, −g m): the world z row of R_WS. */
         out[j] = -STANDARD_GRAVITY * mass *
                  (R_WT[6] * R_TS[j] + R_WT[7] * R_TS[3 + j] +
                   R_WT[8] * R_TS[6 + j]);
     }
-    cross3(params + 1, out, out + 3);
+    cross3(params + FT_COM, out, out + 3);
 }
 
 /* ft_cond's step from the reading raw: memory (in place), the status, the
@@ -68,7 +67,8 @@ static void condition(const double *raw, double age, double t, double period,
                       double *compensated, double *wrench)
 {
     double *bias = memory, *filtered = memory + 6;
-    double timeout = p[7], tare_at = p[8], filter_hz = p[4];
+    double timeout = p[FT_TIMEOUT_S], tare_at = p[FT_TARE_AT_S],
+           filter_hz = p[FT_FILTER_HZ];
     if (!all_finite_values(raw, 6)) {
         *status = FT_NOT_FINITE;
         memcpy(compensated, raw, 6 * sizeof(double));
@@ -97,7 +97,8 @@ static void condition(const double *raw, double age, double t, double period,
         }
     }
     for (int j = 0; j < 6; ++j) {
-        double shrunk = fabs(filtered[j]) - (j < 3 ? p[5] : p[6]);
+        double shrunk = fabs(filtered[j]) -
+                        (j < 3 ? p[FT_DEADBAND_N] : p[FT_DEADBAND_NM]);
         wrench[j] = *status != FT_OK || shrunk <= 0.0 ? 0.0
                     : copysign(shrunk, filtered[j]);
     }
@@ -142,12 +143,9 @@ PyObject *wrench_step(PyObject *self, PyObject *const *args,
     return result;
 }
 
-/* force_ctrl's layouts (admittance_controller.py): params = mass (6),
- * damping (6), stiffness (6), reference (6), max speed (mm/s), max angular
- * speed, max acceleration (mm/s²), max angular acceleration, approach axis
- * (< 0: none), its sign, approach speed (mm/s), contact force (N); memory =
- * v (6, m/s and rad/s, control frame), anchor (12), anchored. */
-#define AD_PARAMS 32
+/* force_ctrl's layouts (admittance_controller.py): params as parameters.h
+ * has them (AD_*); memory = v (6, m/s and rad/s, control frame), anchor
+ * (12), anchored. */
 #define AD_MEMORY 19
 
 /* The sensor's wrench (6, about the flange origin, frame S) about the tool
@@ -221,18 +219,19 @@ static void admittance_velocity(const double *p, const double *F,
 {
     double v_new[6];
     for (int j = 0; j < 6; ++j) {
-        double M = p[j], D = p[6 + j], K = p[12 + j];
-        double steady = (F[j] - p[18 + j] - K * x[j]) / D;
+        double M = p[AD_MASS + j], D = p[AD_DAMPING + j],
+               K = p[AD_STIFFNESS + j];
+        double steady = (F[j] - p[AD_WRENCH_REF + j] - K * x[j]) / D;
         v_new[j] = steady + (v[j] - steady) * exp(-dt * D / M);
     }
-    int axis = (int)p[28];
+    int axis = (int)p[AD_APPROACH_AXIS];
     if (axis >= 0 && isnan(*contact_time)) {
-        double sign = p[29];
+        double sign = p[AD_APPROACH_SIGN];
         /* The surface pushes back against the pressing direction. */
-        if (-sign * F[axis] >= p[31]) {
+        if (-sign * F[axis] >= p[AD_CONTACT_N]) {
             *contact_time = t;
         } else {
-            v_new[axis] = sign * p[30] / 1000.0;
+            v_new[axis] = sign * p[AD_APPROACH_SPEED] / 1000.0;
         }
     }
     for (int block = 0; block < 2; ++block) {
@@ -240,11 +239,13 @@ static void admittance_velocity(const double *p, const double *F,
         for (int j = 0; j < 3; ++j) {
             change[j] = v_new[3 * block + j] - v[3 * block + j];
         }
-        cap_norm(change, (block ? p[27] : p[26] / 1000.0) * dt);
+        cap_norm(change, (block ? p[AD_MAX_ANGULAR_ACCELERATION]
+                                : p[AD_MAX_ACCELERATION_MM_S2] / 1000.0) * dt);
         for (int j = 0; j < 3; ++j) {
             v[3 * block + j] += change[j];
         }
-        cap_norm(v + 3 * block, block ? p[25] : p[24] / 1000.0);
+        cap_norm(v + 3 * block, block ? p[AD_MAX_ANGULAR_SPEED]
+                                      : p[AD_MAX_SPEED_MM_S] / 1000.0);
     }
 }
 

@@ -8,6 +8,7 @@ from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, transform_from_frame
 from pa10drake.force.wrench_conditioner import OK
 from pa10drake.force.wrench_sensor import checked_wrench
+from pa10drake.parameter_table import Parameter, ParameterTable
 
 FRAMES = ("tool", "world")
 AXES = {"x": 0, "y": 1, "z": 2}
@@ -21,12 +22,25 @@ def PressingAxis(name) -> tuple[int, float]:
         raise ValueError(f"axis must be one of x y z -x -y -z, got {name!r}")
     return AXES[text[-1]], -1.0 if text[0] == "-" else 1.0
 
-# The numeric parameter vector's layout.
-_MASS, _DAMPING, _STIFFNESS, _REFERENCE = (slice(0, 6), slice(6, 12),
-                                           slice(12, 18), slice(18, 24))
-_MAX_SPEED, _MAX_ANGULAR_SPEED, _MAX_ACCEL, _MAX_ANGULAR_ACCEL = 24, 25, 26, 27
-_APPROACH_AXIS, _APPROACH_SIGN, _APPROACH_SPEED, _CONTACT_N = 28, 29, 30, 31
-_PARAMS = 32
+# The numeric parameter vector, the compiled step's too.
+PARAMETERS = ParameterTable("force_ctrl", "AD", [
+    Parameter("mass", "kg, kg·m²", (5.0,) * 3 + (0.05,) * 3, "> 0", size=6),
+    Parameter("damping", "N·s/m, N·m·s/rad", (100.0,) * 3 + (2.0,) * 3,
+              "> 0", size=6),
+    Parameter("stiffness", "N/m, N·m/rad", (0.0,) * 6, ">= 0", size=6),
+    Parameter("wrench_ref", "N, N·m", (0.0,) * 6, "finite", size=6),
+    Parameter("max_speed_mm_s", "mm/s", 200.0, "> 0"),
+    Parameter("max_angular_speed", "rad/s", 1.0, "> 0"),
+    Parameter("max_acceleration_mm_s2", "mm/s²", 2000.0, "> 0"),
+    Parameter("max_angular_acceleration", "rad/s²", 10.0, "> 0"),
+    Parameter("approach_axis", "", -1.0, "0 x, 1 y, 2 z (< 0: none)"),
+    Parameter("approach_sign", "", 1.0, "+1 or -1"),
+    Parameter("approach_speed", "mm/s", 0.0, ">= 0"),
+    Parameter("contact_n", "N", 2.0, ">= 0"),
+])
+_REFERENCE = PARAMETERS.index("wrench_ref")
+_APPROACH_AXIS = PARAMETERS.index("approach_axis")
+_APPROACH_SIGN = PARAMETERS.index("approach_sign")
 # The task's phase (the ``phase`` output), in words for the terminal.
 (WAITING, APPROACHING, RUNNING, HOLDING, NO_CONTACT, RETRACTING, RETRACTED,
  ENDED) = range(8)
@@ -125,14 +139,22 @@ class AdmittanceController(LeafSystem):
     """
 
     def __init__(self, *, control_frame="tool", tool=IDENTITY_FRAME,
-                 mass=(5.0,) * 3 + (0.05,) * 3,
-                 damping=(100.0,) * 3 + (2.0,) * 3,
-                 stiffness=(0.0,) * 6, damping_ratio=None,
-                 wrench_ref=(0.0,) * 6, max_speed_mm_s=200.0,
-                 max_angular_speed=1.0, max_acceleration_mm_s2=2000.0,
-                 max_angular_acceleration=10.0, approach_axis=None,
-                 approach_speed=0.0, contact_n=2.0, max_approach_mm=100.0,
-                 retract_mm=0.0, retract_speed=None, period=1e-3):
+                 mass=PARAMETERS.default("mass"),
+                 damping=PARAMETERS.default("damping"),
+                 stiffness=PARAMETERS.default("stiffness"),
+                 damping_ratio=None,
+                 wrench_ref=PARAMETERS.default("wrench_ref"),
+                 max_speed_mm_s=PARAMETERS.default("max_speed_mm_s"),
+                 max_angular_speed=PARAMETERS.default("max_angular_speed"),
+                 max_acceleration_mm_s2=PARAMETERS.default(
+                     "max_acceleration_mm_s2"),
+                 max_angular_acceleration=PARAMETERS.default(
+                     "max_angular_acceleration"),
+                 approach_axis=None,
+                 approach_speed=PARAMETERS.default("approach_speed"),
+                 contact_n=PARAMETERS.default("contact_n"),
+                 max_approach_mm=100.0, retract_mm=0.0, retract_speed=None,
+                 period=1e-3):
         super().__init__()
         self.set_name("force_ctrl")
         if control_frame not in FRAMES:
@@ -156,8 +178,7 @@ class AdmittanceController(LeafSystem):
                 axis, sign = PressingAxis(approach_axis)
             except ValueError as e:
                 raise ValueError(f"force_ctrl: {e}") from None
-        values = np.zeros(_PARAMS)
-        values[_APPROACH_AXIS], values[_APPROACH_SIGN] = axis, sign
+        values = PARAMETERS.vector(approach_axis=axis, approach_sign=sign)
         self._params = self.DeclareNumericParameter(BasicVector(
             self._checked(values, mass=mass, damping=damping,
                           stiffness=stiffness, wrench_ref=wrench_ref,
@@ -209,31 +230,18 @@ class AdmittanceController(LeafSystem):
                 if name == "wrench_ref":
                     vector = checked_wrench(value, "force_ctrl: wrench_ref")
                 elif vector.shape != (6,) or not np.all(np.isfinite(vector)) \
-                        or np.any(vector < 0) or (name != "stiffness"
-                                                  and np.any(vector == 0)):
+                        or np.any(vector < 0) or (
+                            PARAMETERS.bound(name) == "> 0"
+                            and np.any(vector == 0)):
                     raise ValueError(
                         f"force_ctrl: {name} must be 6 numbers "
-                        f"{'>= 0' if name == 'stiffness' else '> 0'}, got "
-                        f"{value}")
-                values[{"mass": _MASS, "damping": _DAMPING,
-                        "stiffness": _STIFFNESS,
-                        "wrench_ref": _REFERENCE}[name]] = vector
+                        f"{PARAMETERS.bound(name)}, got {value}")
+                values[PARAMETERS.index(name)] = vector
                 continue
-            index = {"max_speed_mm_s": _MAX_SPEED,
-                     "max_angular_speed": _MAX_ANGULAR_SPEED,
-                     "max_acceleration_mm_s2": _MAX_ACCEL,
-                     "max_angular_acceleration": _MAX_ANGULAR_ACCEL,
-                     "approach_speed": _APPROACH_SPEED,
-                     "contact_n": _CONTACT_N}.get(name)
-            if index is None:
+            if name not in PARAMETERS or name.startswith("approach_") and \
+                    name != "approach_speed":
                 raise ValueError(f"force_ctrl: unknown parameter {name!r}")
-            positive = name.startswith("max_")
-            if not np.isfinite(value) or value < 0 or (positive
-                                                       and value == 0):
-                raise ValueError(f"force_ctrl: {name} must be "
-                                 f"{'> 0' if positive else '>= 0'}, got "
-                                 f"{value}")
-            values[index] = value
+            values[PARAMETERS.index(name)] = PARAMETERS.check(name, value)
         return values
 
     def set_param(self, context, **fields):
@@ -246,16 +254,10 @@ class AdmittanceController(LeafSystem):
                                               **fields))
 
     def get_param(self, context) -> dict:
-        values = context.get_numeric_parameter(self._params).CopyToVector()
-        return dict(mass=values[_MASS], damping=values[_DAMPING],
-                    stiffness=values[_STIFFNESS],
-                    wrench_ref=values[_REFERENCE],
-                    max_speed_mm_s=values[_MAX_SPEED],
-                    max_angular_speed=values[_MAX_ANGULAR_SPEED],
-                    max_acceleration_mm_s2=values[_MAX_ACCEL],
-                    max_angular_acceleration=values[_MAX_ANGULAR_ACCEL],
-                    approach_speed=values[_APPROACH_SPEED],
-                    contact_n=values[_CONTACT_N])
+        values = PARAMETERS.read(
+            context.get_numeric_parameter(self._params).CopyToVector())
+        del values["approach_axis"], values["approach_sign"]
+        return values
 
     def contact_time(self, context) -> float:
         """When the approach met the surface (s), NaN before."""

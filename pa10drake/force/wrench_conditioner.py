@@ -7,6 +7,7 @@ from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 from pa10drake import _kernels
 from pa10drake.frames import IDENTITY_FRAME, transform_from_frame
 from pa10drake.force.wrench_sensor import checked_wrench
+from pa10drake.parameter_table import Parameter, ParameterTable
 
 # status: what the force loop may do with the reading (the compiled step's
 # values, defined there once).
@@ -15,10 +16,17 @@ OK, STALE, NOT_FINITE, TARING = (_kernels.FT_OK, _kernels.FT_STALE,
 STATUS_TEXT = {OK: "ok", STALE: "stale", NOT_FINITE: "not finite",
                TARING: "taring"}
 
-# The numeric parameter vector's layout.
-_MASS, _COM, _FILTER_HZ, _DEADBAND_N, _DEADBAND_NM, _TIMEOUT, _TARE_AT = (
-    0, slice(1, 4), 4, 5, 6, 7, 8)
-_PARAMS = 9
+# The numeric parameter vector, the compiled step's too.
+PARAMETERS = ParameterTable("ft_cond", "FT", [
+    Parameter("mass_kg", "kg", 0.0, ">= 0"),
+    Parameter("com", "m, sensor frame", (0.0, 0.0, 0.0), "finite", size=3),
+    Parameter("filter_hz", "Hz", 30.0, ">= 0"),
+    Parameter("deadband_n", "N", 0.0, ">= 0"),
+    Parameter("deadband_nm", "N·m", 0.0, ">= 0"),
+    Parameter("timeout_s", "s", 0.05, "> 0"),
+    Parameter("tare_at_s", "s", -1.0, ">= 0 (< 0: none)"),
+])
+_COM, _TARE_AT = PARAMETERS.index("com"), PARAMETERS.index("tare_at_s")
 # The memory's layout (a discrete state group): the bias, the filtered
 # wrench. The status, the compensated reading and the conditioned wrench are
 # groups of their own, the output ports' (no callback reads them out).
@@ -69,9 +77,13 @@ class WrenchConditioner(LeafSystem):
     named when bad.
     """
 
-    def __init__(self, *, tool=IDENTITY_FRAME, mass_kg=0.0,
-                 com_mm=(0.0, 0.0, 0.0), filter_hz=30.0, deadband_n=0.0,
-                 deadband_nm=0.0, timeout_s=0.05, tare_at_s=None,
+    def __init__(self, *, tool=IDENTITY_FRAME,
+                 mass_kg=PARAMETERS.default("mass_kg"),
+                 com_mm=(0.0, 0.0, 0.0),
+                 filter_hz=PARAMETERS.default("filter_hz"),
+                 deadband_n=PARAMETERS.default("deadband_n"),
+                 deadband_nm=PARAMETERS.default("deadband_nm"),
+                 timeout_s=PARAMETERS.default("timeout_s"), tare_at_s=None,
                  period=1e-3):
         super().__init__()
         self.set_name("ft_cond")
@@ -82,7 +94,7 @@ class WrenchConditioner(LeafSystem):
         self._R_TS = transform_from_frame(
             tool, "ft_cond tool").rotation().inverse().matrix().reshape(-1)
         self._params = self.DeclareNumericParameter(BasicVector(
-            self._checked(np.zeros(_PARAMS), mass_kg=mass_kg, com_mm=com_mm,
+            self._checked(PARAMETERS.vector(), mass_kg=mass_kg, com_mm=com_mm,
                           filter_hz=filter_hz, deadband_n=deadband_n,
                           deadband_nm=deadband_nm, timeout_s=timeout_s,
                           tare_at_s=tare_at_s)))
@@ -120,17 +132,9 @@ class WrenchConditioner(LeafSystem):
                                      f"None, got {value}")
                 values[_TARE_AT] = -1.0 if value is None else value
                 continue
-            if not (np.isfinite(value) and value >= 0) or (
-                    name == "timeout_s" and value == 0):
-                raise ValueError(f"ft_cond: {name} must be "
-                                 f"{'> 0' if name == 'timeout_s' else '>= 0'}"
-                                 f", got {value}")
-            index = {"mass_kg": _MASS, "filter_hz": _FILTER_HZ,
-                     "deadband_n": _DEADBAND_N, "deadband_nm": _DEADBAND_NM,
-                     "timeout_s": _TIMEOUT}.get(name)
-            if index is None:
+            if name not in PARAMETERS:
                 raise ValueError(f"ft_cond: unknown parameter {name!r}")
-            values[index] = value
+            values[PARAMETERS.index(name)] = PARAMETERS.check(name, value)
         return values
 
     def set_param(self, context, **fields):
@@ -142,14 +146,13 @@ class WrenchConditioner(LeafSystem):
                                               **fields))
 
     def get_param(self, context) -> dict:
-        values = context.get_numeric_parameter(self._params).CopyToVector()
-        return dict(mass_kg=values[_MASS], com_mm=values[_COM] * 1000.0,
-                    filter_hz=values[_FILTER_HZ],
-                    deadband_n=values[_DEADBAND_N],
-                    deadband_nm=values[_DEADBAND_NM],
-                    timeout_s=values[_TIMEOUT],
-                    tare_at_s=None if values[_TARE_AT] < 0
-                    else values[_TARE_AT])
+        values = PARAMETERS.read(
+            context.get_numeric_parameter(self._params).CopyToVector())
+        values["com"] = values["com"] * 1000.0
+        if values["tare_at_s"] < 0:
+            values["tare_at_s"] = None
+        return {"com_mm" if name == "com" else name: value
+                for name, value in values.items()}
 
     def tare(self, context):
         """Takes the reading now, less the tool's weight, as the bias (the

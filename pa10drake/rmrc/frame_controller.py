@@ -7,10 +7,16 @@ from pydrake.systems.framework import (
     BasicVector, LeafSystem, NumericParameterIndex)
 
 from pa10drake import _kernels
+from pa10drake.parameter_table import Parameter, ParameterTable
 
-DEFAULT_K_PV = 1.0     # s, the time constant of the error's decay
-DEFAULT_V_M = 200.0    # mm/s, the hand speed limit
-DEFAULT_K_PR = 200.0   # mm, converts an angle into a length
+# The numeric parameter vector, the compiled control law's too; the
+# defaults are the specification's.
+PARAMETERS = ParameterTable("frm_ctrl", "FC", [
+    # the time constant of the error's decay
+    Parameter("k_pv", "s", 1.0, "> 0"),
+    Parameter("v_m", "mm/s", 200.0, "> 0"),  # the hand speed limit
+    Parameter("k_pr", "mm", 200.0, "> 0"),  # converts an angle to a length
+])
 DEFAULT_TOLERANCE = 1.0  # mm, combined error below which state is 1
 
 
@@ -53,12 +59,13 @@ class FrameController(LeafSystem):
     200 mm.
     """
 
-    def __init__(self, *, k_pv=DEFAULT_K_PV, v_m=DEFAULT_V_M,
-                 k_pr=DEFAULT_K_PR, tolerance=DEFAULT_TOLERANCE):
+    def __init__(self, *, k_pv=PARAMETERS.default("k_pv"),
+                 v_m=PARAMETERS.default("v_m"),
+                 k_pr=PARAMETERS.default("k_pr"),
+                 tolerance=DEFAULT_TOLERANCE):
         super().__init__()
         self.set_name("frm_ctrl")
-        defaults = [_check_positive(n, v) for n, v in
-                    (("k_pv", k_pv), ("v_m", v_m), ("k_pr", k_pr))]
+        defaults = self._checked(k_pv=k_pv, v_m=v_m, k_pr=k_pr)
         self._tolerance = _check_positive("tolerance", tolerance)
         self._param_index = self.DeclareNumericParameter(BasicVector(defaults))
         self._ref_frm = self.DeclareVectorInputPort("ref_frm", 12)
@@ -84,16 +91,20 @@ class FrameController(LeafSystem):
         """Sets the time constant k_pv (s), the speed limit v_m (mm/s) and the
         angle-to-length ratio k_pr (mm) in ``context``. Each must be finite
         and positive; otherwise ValueError, and the old values stay."""
-        values = [_check_positive(n, v) for n, v in
-                  (("k_pv", k_pv), ("v_m", v_m), ("k_pr", k_pr))]
+        values = self._checked(k_pv=k_pv, v_m=v_m, k_pr=k_pr)
         context.get_mutable_numeric_parameter(
             self._param_index).SetFromVector(values)
 
     def get_param(self, context):
         """(k_pv, v_m, k_pr) in ``context``."""
-        k_pv, v_m, k_pr = context.get_numeric_parameter(
-            self._param_index).get_value()
-        return float(k_pv), float(v_m), float(k_pr)
+        values = PARAMETERS.read(context.get_numeric_parameter(
+            self._param_index).get_value())
+        return tuple(float(values[p.name]) for p in PARAMETERS.parameters)
+
+    @staticmethod
+    def _checked(**values):
+        return PARAMETERS.vector(**{name: _check_positive(name, value)
+                                    for name, value in values.items()})
 
     def _control(self, context, vel):
         """Writes the hand velocity into ``vel`` (or nothing when None);

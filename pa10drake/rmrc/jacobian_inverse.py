@@ -261,16 +261,13 @@ class JacobianInverse(LeafSystem):
         """The lowest and highest speed (rad/s) each joint may have: its
         speed limit, and with position limits no faster toward a limit
         than closes the distance left in the limit time constant (never a
-        push away from a start beyond it)."""
-        high = self._velocity_limits.copy()
-        low = -high
+        push away from a start beyond it): the compiled solve's own."""
         th = self._checked_angles(th)
-        if self._position_limits is not None:
-            tau = self._limit_time_constant
-            high = np.minimum(high, np.maximum(
-                (self._position_limits - th) / tau, 0.0))
-            low = np.maximum(low, np.minimum(
-                (-self._position_limits - th) / tau, 0.0))
+        low, high = np.empty(self._n), np.empty(self._n)
+        _kernels.joint_bounds(
+            self._inverse_velocity_limits,
+            th if self._position_limits is not None else None,
+            self._position_limits, self._limit_time_constant, low, high)
         return low, high
 
     def diagnostics(self, sequence, th=None) -> np.ndarray:
