@@ -88,10 +88,14 @@ class _Guarded:
 
 
 class _GuardValue:
-    """The cache entry's holder of the latest _Guarded."""
+    """The cache entry's value: the latest _Guarded, and the rows and
+    witness arrays clearance_rows writes into (the _Guarded refers to
+    them)."""
 
-    def __init__(self):
+    def __init__(self, rows_shape, witness_shape):
         self.guarded = None
+        self.rows = np.empty(rows_shape)
+        self.witness = np.empty(witness_shape)
 
 
 class CollisionGuard(LeafSystem):
@@ -190,24 +194,23 @@ class CollisionGuard(LeafSystem):
             frozenset(touchable))
         self._rows_shape = (len(self._pairs), NUM_JOINTS + 1)
         self._witness_shape = (len(self._pairs), 8)
-        self._scratch_rows = np.empty(self._rows_shape)
-        self._scratch_witness = np.empty(self._witness_shape)
         self._vel = self.DeclareVectorInputPort("vel", NUM_JOINTS)
         self._y_jacob = self.DeclareVectorInputPort(
             "y_jacob", jinv.GetInputPort("y_jacob").size())
         self._th = self.DeclareVectorInputPort("th", NUM_JOINTS)
-        # The velocities, on every step's path to the arm, are computed in
-        # their output's own callback; the diagnostics share a cache entry
-        # that computes the same again, only when something reads them.
-        self.DeclareVectorOutputPort("vel", NUM_JOINTS, self._calc_vel)
-        # The index, not the CacheEntry (see WeakValueProducer).
+        # One evaluation a step, the velocities' and the diagnostics'. The
+        # index, not the CacheEntry (see WeakValueProducer).
         self._guard_index = self.DeclareCacheEntry(
-            description="guard diagnostics",
+            description="guard",
             value_producer=WeakValueProducer(
-                lambda: AbstractValue.Make(_GuardValue()), self._calc_guard),
+                lambda: AbstractValue.Make(_GuardValue(
+                    self._rows_shape, self._witness_shape)),
+                self._calc_guard),
             prerequisites_of_calc={self.all_input_ports_ticket()}
         ).cache_index()
         ticket = {self.cache_entry_ticket(self._guard_index)}
+        self.DeclareVectorOutputPort("vel", NUM_JOINTS, self._calc_vel,
+                                     prerequisites_of_calc=ticket)
         self.DeclareVectorOutputPort("min_distance", 1,
                                      self._calc_min_distance,
                                      prerequisites_of_calc=ticket)
@@ -284,10 +287,7 @@ class CollisionGuard(LeafSystem):
         return self.get_cache_entry(self._guard_index).Eval(context).guarded
 
     def _calc_vel(self, context, output):
-        # The kernel writes into scratch arrays that live only for this
-        # call (the velocities are copied out before it returns).
-        output.SetFromVector(self._guarded(
-            context, self._scratch_rows, self._scratch_witness).vel)
+        output.SetFromVector(self._eval(context).vel)
 
     def _calc_min_distance(self, context, output):
         output.SetAtIndex(0, self._eval(context).min_distance)
@@ -323,9 +323,8 @@ class CollisionGuard(LeafSystem):
         output.SetFromVector(state)
 
     def _calc_guard(self, context, abstract_value):
-        # Kept in the cache: arrays of its own.
-        abstract_value.get_mutable_value().guarded = self._guarded(
-            context, np.empty(self._rows_shape), np.empty(self._witness_shape))
+        value = abstract_value.get_mutable_value()
+        value.guarded = self._guarded(context, value.rows, value.witness)
 
     def _guarded(self, context, rows, witness) -> _Guarded:
         """The guard's evaluation; clearance_rows writes into ``rows`` and
