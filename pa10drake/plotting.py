@@ -26,11 +26,6 @@ def PlotLog(log, filename, *, v_m=None, safety_distance=None,
     frame = np.asarray(log["frame"])
     target = np.asarray(log["target"])
     state = np.asarray(log["state"])
-    position_error = np.linalg.norm(target[:, 9:] - frame[:, 9:], axis=1)
-    hand_speed = np.zeros_like(t)
-    if t.size > 1:
-        hand_speed[1:] = np.linalg.norm(np.diff(frame[:, 9:], axis=0),
-                                        axis=1) / np.diff(t)
 
     diagnostics = log["diagnostics"] if "diagnostics" in log else None
     distance = log["min_distance"] if "min_distance" in log else None
@@ -38,69 +33,84 @@ def PlotLog(log, filename, *, v_m=None, safety_distance=None,
     rows = 4 + (diagnostics is not None) + (distance is not None) + (
         force is not None)
     fig, axes = plt.subplots(rows, 1, figsize=(9, 2.75 * rows), sharex=True)
-    ax = axes[0]
-    for i, name in enumerate(JOINT_NAMES):
-        ax.plot(t, np.rad2deg(th[:, i]) / np.rad2deg(POSITION_LIMITS[i]),
-                label=name)
-    ax.axhline(1, color="k", ls="--", lw=0.8)
-    ax.axhline(-1, color="k", ls="--", lw=0.8)
-    ax.set_ylabel("angle / software limit")
-    ax.set_title(title)
-    ax.legend(ncol=7, fontsize=8, loc="lower left")
-
-    ax = axes[1]
-    for i, name in enumerate(JOINT_NAMES):
-        ax.plot(t, vel[:, i] / VELOCITY_LIMITS[i], label=name)
-    ax.axhline(1, color="k", ls="--", lw=0.8)
-    ax.axhline(-1, color="k", ls="--", lw=0.8)
-    ax.set_ylabel("commanded speed / limit")
-
-    ax = axes[2]
-    ax.semilogy(t, np.maximum(position_error, 1e-3), label="|p_target − p|")
-    ax.set_ylabel("hand position error (mm)")
+    _plot_joints(axes[0], axes[1], t, th, vel, title)
+    _plot_hand(axes[2], axes[3], t, frame, target, v_m)
     arrivals = t[1:][np.diff(state) > 0.5]
     for ta in arrivals:
         for a in axes:
             a.axvline(ta, color="g", lw=0.6, alpha=0.6)
-    ax.legend(loc="upper right")
-
-    ax = axes[3]
-    ax.plot(t, hand_speed, label="hand speed")
-    if v_m is not None:
-        ax.axhline(v_m, color="r", ls="--", lw=0.8, label="v_m")
-    ax.set_ylabel("hand speed (mm/s)")
-    ax.legend(loc="upper right")
     if diagnostics is not None:
-        from pa10drake.rmrc.jacobian_inverse import DIAGNOSTICS_NAMES
-        column = {name: i for i, name in enumerate(DIAGNOSTICS_NAMES)}
-        diagnostics = np.asarray(diagnostics)
-        ax = axes[4]
-        ax.semilogy(t, diagnostics[:, column["condition"]],
-                    label="condition number")
-        ax.semilogy(t, np.maximum(diagnostics[:, column["sigma_6"]], 1e-3),
-                    label="σ₆ (mm/rad)")
-        ax.set_ylabel("jinv")
-        scale = ax.twinx()
-        scale.plot(t, diagnostics[:, column["velocity_scale"]], "k--",
-                   lw=0.8, label="velocity scale")
-        scale.set_ylim(0, 1.05)
-        scale.set_ylabel("velocity scale")
-        ax.legend(loc="upper left")
+        _plot_jinv(axes[4], t, np.asarray(diagnostics))
     if force is not None:
-        ax = axes[-1 - (distance is not None)]
-        _plot_force(ax, t, log)
+        _plot_force(axes[-1 - (distance is not None)], t, log)
     if distance is not None:
-        ax = axes[-1]
-        ax.plot(t, distance, label="smallest distance of the checked pairs")
-        if safety_distance is not None:
-            ax.axhline(safety_distance, color="r", ls="--", lw=0.8,
-                       label="safety distance")
-        ax.set_ylabel("clearance (mm)")
-        ax.legend(loc="upper right")
+        _plot_clearance(axes[-1], t, distance, safety_distance)
     axes[-1].set_xlabel("time (s); green lines: arrivals")
     fig.tight_layout()
     fig.savefig(filename, dpi=90)
     plt.close(fig)
+
+
+def _plot_joints(angles, speeds, t, th, vel, title):
+    """The joint angles and commanded speeds, each against its limit."""
+    for i, name in enumerate(JOINT_NAMES):
+        angles.plot(t, np.rad2deg(th[:, i]) / np.rad2deg(POSITION_LIMITS[i]),
+                    label=name)
+        speeds.plot(t, vel[:, i] / VELOCITY_LIMITS[i], label=name)
+    for ax in (angles, speeds):
+        ax.axhline(1, color="k", ls="--", lw=0.8)
+        ax.axhline(-1, color="k", ls="--", lw=0.8)
+    angles.set_ylabel("angle / software limit")
+    angles.set_title(title)
+    angles.legend(ncol=7, fontsize=8, loc="lower left")
+    speeds.set_ylabel("commanded speed / limit")
+
+
+def _plot_hand(error, speed, t, frame, target, v_m):
+    """The hand's position error and its speed (against v_m)."""
+    position_error = np.linalg.norm(target[:, 9:] - frame[:, 9:], axis=1)
+    hand_speed = np.zeros_like(t)
+    if t.size > 1:
+        hand_speed[1:] = np.linalg.norm(np.diff(frame[:, 9:], axis=0),
+                                        axis=1) / np.diff(t)
+    error.semilogy(t, np.maximum(position_error, 1e-3),
+                   label="|p_target − p|")
+    error.set_ylabel("hand position error (mm)")
+    error.legend(loc="upper right")
+    speed.plot(t, hand_speed, label="hand speed")
+    if v_m is not None:
+        speed.axhline(v_m, color="r", ls="--", lw=0.8, label="v_m")
+    speed.set_ylabel("hand speed (mm/s)")
+    speed.legend(loc="upper right")
+
+
+def _plot_jinv(ax, t, diagnostics):
+    """jinv's condition number, smallest singular value and velocity
+    scale."""
+    from pa10drake.rmrc.jacobian_inverse import DIAGNOSTICS_NAMES
+    column = {name: i for i, name in enumerate(DIAGNOSTICS_NAMES)}
+    ax.semilogy(t, diagnostics[:, column["condition"]],
+                label="condition number")
+    ax.semilogy(t, np.maximum(diagnostics[:, column["sigma_6"]], 1e-3),
+                label="σ₆ (mm/rad)")
+    ax.set_ylabel("jinv")
+    scale = ax.twinx()
+    scale.plot(t, diagnostics[:, column["velocity_scale"]], "k--",
+               lw=0.8, label="velocity scale")
+    scale.set_ylim(0, 1.05)
+    scale.set_ylabel("velocity scale")
+    ax.legend(loc="upper left")
+
+
+def _plot_clearance(ax, t, distance, safety_distance):
+    """The smallest distance of the guard's pairs, against the safety
+    distance."""
+    ax.plot(t, distance, label="smallest distance of the checked pairs")
+    if safety_distance is not None:
+        ax.axhline(safety_distance, color="r", ls="--", lw=0.8,
+                   label="safety distance")
+    ax.set_ylabel("clearance (mm)")
+    ax.legend(loc="upper right")
 
 
 def _plot_force(ax, t, log):

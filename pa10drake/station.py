@@ -409,28 +409,15 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
                                  meshcat)
 
     connect = builder.Connect
-    connect(target.frame, frm_ctrl.GetInputPort("ref_frm"))
-    if target.state is not None:
-        connect(frm_ctrl.GetOutputPort("state"), target.state)
-    connect(pa10fk.GetOutputPort("frame"), coord_trans.GetInputPort("in"))
-    connect(coord_trans.GetOutputPort("out"), frm_ctrl.GetInputPort("cur_frm"))
-    if target.cur_frm is not None:
-        connect(coord_trans.GetOutputPort("out"), target.cur_frm)
-    connect(frm_ctrl.GetOutputPort("vel"), tr_jacob.GetInputPort("vel"))
-    connect(pa10fk.GetOutputPort("jacob"), tr_jacob.GetInputPort("jacob"))
+    _connect_hand_loop(connect, target, frm_ctrl, coord_trans, pa10fk,
+                       tr_jacob)
     cartesian_rows = tr_jacob.GetOutputPort("y_jacob")
     if task is not None and task.frame == "tool":
         cartesian_rows = AddTaskFrame(named, "task_frame", cartesian_rows,
-                                        coord_trans)
+                                      coord_trans)
     connect(cartesian_rows, mixer.GetInputPort("cartesian"))
-    if joint_task.th is not None:
-        connect(arm.th, joint_task.th)
-    connect(joint_task.vel, j_jacob.GetInputPort("vel"))
-    connect(j_jacob.GetOutputPort("y_jacob"), mixer.GetInputPort("joint"))
-    connect(mixer.GetOutputPort("out"), jinv.GetInputPort("y_jacob"))
-    if scenario.jinv.joint_limits is not None:
-        connect(arm.th, jinv.GetInputPort("th"))
-    connect(arm.th, pa10fk.GetInputPort("th"))
+    _connect_joint_side(connect, arm, joint_task, j_jacob, mixer, jinv,
+                        pa10fk)
     # The SceneGraph is in the diagram when something reads it at run
     # time: the dynamic arm's contacts (the arm holds it), the display (the
     # guard reads the model's shapes and filters once, when built).
@@ -461,6 +448,36 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
         j_jacob=j_jacob, arm=arm.system, joint_task=joint_task.system,
         guard=guard, query_object=query_object, arm_ports=arm, model=model,
         force=force, pushes=pushes)
+
+
+def _connect_hand_loop(connect, target, frm_ctrl, coord_trans, pa10fk,
+                       tr_jacob):
+    """move → frm_ctrl ← coord_trans ← pa10fk.frame (the hand also to a
+    target that reads it, frm_ctrl's arrival to one that waits for it);
+    frm_ctrl.vel, pa10fk.jacob → tr_jacob."""
+    connect(target.frame, frm_ctrl.GetInputPort("ref_frm"))
+    if target.state is not None:
+        connect(frm_ctrl.GetOutputPort("state"), target.state)
+    connect(pa10fk.GetOutputPort("frame"), coord_trans.GetInputPort("in"))
+    connect(coord_trans.GetOutputPort("out"), frm_ctrl.GetInputPort("cur_frm"))
+    if target.cur_frm is not None:
+        connect(coord_trans.GetOutputPort("out"), target.cur_frm)
+    connect(frm_ctrl.GetOutputPort("vel"), tr_jacob.GetInputPort("vel"))
+    connect(pa10fk.GetOutputPort("jacob"), tr_jacob.GetInputPort("jacob"))
+
+
+def _connect_joint_side(connect, arm, joint_task, j_jacob, mixer, jinv,
+                        pa10fk):
+    """joint task → j_jacob → mixer.joint; mixer → jinv; the arm's angles
+    → pa10fk, and to the joint task and jinv where they take them."""
+    if joint_task.th is not None:
+        connect(arm.th, joint_task.th)
+    connect(joint_task.vel, j_jacob.GetInputPort("vel"))
+    connect(j_jacob.GetOutputPort("y_jacob"), mixer.GetInputPort("joint"))
+    connect(mixer.GetOutputPort("out"), jinv.GetInputPort("y_jacob"))
+    if jinv.HasInputPort("th"):
+        connect(arm.th, jinv.GetInputPort("th"))
+    connect(arm.th, pa10fk.GetInputPort("th"))
 
 
 def _add_geometry(builder, model, arm) -> OutputPort:
