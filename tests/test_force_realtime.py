@@ -306,6 +306,7 @@ def held_within(arm, t_hold, name):
           f"from {SPEED:.0f})")
     assert zero - t_hold < 0.05, name
     assert stopped - zero < 0.2, name
+    return zero, stopped
 
 
 def test_a_non_finite_reading_drops_the_command_and_stops_the_hand(run):
@@ -331,14 +332,15 @@ def test_a_reading_over_the_limit_latches_the_protective_stop(run):
     arm, output = run
     over = phase_start(6)
     assert arm.speed(over - 0.2, over) == pytest.approx(SPEED, rel=0.1)
-    held_within(arm, over, "over the limit")
+    zero, stopped = held_within(arm, over, "over the limit")
     # Latched: hw asks for zero (force_stop's output is exactly zero), the
-    # driver has braked to zero, and the hand is still, through the 10 N
-    # after the stop to the end of the run.
+    # driver has braked to zero (from 100 mm/s within its acceleration
+    # limits, about 90 ms), and the hand is still from where it stopped,
+    # through the 10 N after the stop, to the end of the run.
     running = arm.state == lcmt_pa10_status.RUNNING
     assert np.all(arm.requested[running & (arm.t > over + 0.05)] == 0.0)
-    assert np.all(arm.commanded[running & (arm.t > over + 0.15)] == 0.0)
-    assert arm.speed(over + 0.15, arm.t[-1]) < 0.1
+    assert np.all(arm.commanded[running & (arm.t > zero + 0.15)] == 0.0)
+    assert arm.speed(stopped, arm.t[-1]) < 0.1
     reason = next(line for line in output.splitlines()
                   if "protective stop at" in line)
     print(f"  {reason}")
