@@ -16,6 +16,7 @@ from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 
 from pa10drake import log_contract
+from pa10drake.display import Pa10Display
 from pa10drake.display.add_display import AddDisplay
 from pa10drake.force import PressAndSlidePath
 from pa10drake.force.add_force_loop import (
@@ -515,11 +516,12 @@ class _PrefixedBuilder:
 @dataclasses.dataclass
 class RmrcBuild:
     """BuildRmrcDiagram's result: the Diagram, the systems AddRmrc added
-    (for their services: a tare, a reset, a retract), and with ``log`` the
-    vector loggers by signal name."""
+    (for their services: a tare, a reset, a retract), with ``log`` the
+    vector loggers by signal name, and with a Meshcat pa10disp."""
     diagram: Diagram
     systems: RmrcSystems
     loggers: dict
+    display: Pa10Display | None = None
 
     def LogArrays(self, context) -> dict:
         """The loggers' records in ``context`` (the root's) as the arrays
@@ -565,9 +567,10 @@ def BuildRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
     scenario = scenario if scenario is not None else LoadScenario()
     builder = DiagramBuilder()
     systems = AddRmrc(builder, scenario, meshcat=meshcat, lcm=lcm)
+    display = None
     if meshcat is not None:
-        AddDisplay(builder, systems, scenario, meshcat,
-                   ReachableWorkspace(scenario, systems.model))
+        display = AddDisplay(builder, systems, scenario, meshcat,
+                             ReachableWorkspace(scenario, systems.model))
     loggers = {}
     for signal in log_contract.PresentSignals(systems):
         port = signal.port(systems)
@@ -584,7 +587,8 @@ def BuildRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
                              "gamepad_status")
     diagram = builder.Build()
     diagram.set_name("rmrc")
-    return RmrcBuild(diagram=diagram, systems=systems, loggers=loggers)
+    return RmrcBuild(diagram=diagram, systems=systems, loggers=loggers,
+                     display=display)
 
 
 def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
