@@ -199,12 +199,13 @@ class CollisionGuard(LeafSystem):
             "y_jacob", jinv.GetInputPort("y_jacob").size())
         self._th = self.DeclareVectorInputPort("th", NUM_JOINTS)
         # One evaluation a step, the velocities' and the diagnostics'. The
-        # index, not the CacheEntry (see WeakValueProducer).
+        # index, not the CacheEntry, and an allocator that does not hold
+        # self (see WeakValueProducer).
+        shapes = self._rows_shape, self._witness_shape
         self._guard_index = self.DeclareCacheEntry(
             description="guard",
             value_producer=WeakValueProducer(
-                lambda: AbstractValue.Make(_GuardValue(
-                    self._rows_shape, self._witness_shape)),
+                lambda: AbstractValue.Make(_GuardValue(*shapes)),
                 self._calc_guard),
             prerequisites_of_calc={self.all_input_ports_ticket()}
         ).cache_index()
