@@ -21,7 +21,7 @@ from pa10drake.driver.driver import (
     COMMAND_CHANNEL, STATUS_CHANNEL, DriverCore)
 from pa10drake.driver.emulator import EmulatedPa10
 from pa10drake.lcmtypes import lcmt_pa10_command
-from pa10drake.station import MakeRmrcDiagram
+from pa10drake.station import BuildRmrcDiagram
 
 
 def _identity(command):
@@ -86,14 +86,14 @@ def AddEmulatedDriver(builder, lcm, initial_positions, **kwargs):
 
 
 def HardwareWithEmulatedDriver(scenario):
-    """The scenario's hardware diagram (``MakeRmrcDiagram`` on memq://,
+    """The scenario's hardware diagram (``BuildRmrcDiagram`` on memq://,
     with its loggers) beside an emulated driver starting at the scenario's
-    angles, in one root diagram; returns (simulator, the hardware diagram,
+    angles, in one root diagram; returns (simulator, the hardware build,
     the driver)."""
     lcm = DrakeLcm("memq://")
-    diagram = MakeRmrcDiagram(scenario, lcm=lcm, log=True)
+    build = BuildRmrcDiagram(scenario, lcm=lcm, log=True)
     builder = DiagramBuilder()
-    builder.AddSystem(diagram)
+    builder.AddSystem(build.diagram)
     # After pa10vel subscribed: memq:// delivers only to subscribers.
     driver = AddEmulatedDriver(builder, lcm, scenario.initial_positions())
-    return Simulator(builder.Build()), diagram, driver
+    return Simulator(builder.Build()), build, driver

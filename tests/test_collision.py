@@ -16,7 +16,8 @@ from pa10drake.scenario import (
     Box, DynamicArm, JointLimits, JointVelocities,
     KinematicArm, LoadScenario, Obstacle, Pose, Sphere)
 from pa10drake.frames import frame_from_transform
-from pa10drake.station import MakeRmrcDiagram, StartHandFrame
+from pa10drake.station import (
+    BuildRmrcDiagram, MakeRmrcDiagram, StartHandFrame)
 
 TABLE_TOP_MM = 100.0
 SAFETY_MM = 20.0
@@ -24,13 +25,13 @@ UNDER_THE_TABLE = Pose(xyz_mm=[900.0, 450.0, 50.0], rpy_deg=[0.0, 0.0, 75.0])
 
 
 def run(scenario, duration, root=None):
-    diagram = MakeRmrcDiagram(scenario, log=True)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, log=True)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(duration)
     context = simulator.get_context()
-    return {name: diagram.GetSubsystemByName(f"log_{name}").FindLog(
-        context).data() for name in ("th", "vel", "frame", "min_distance",
-                                     "active_constraints")}
+    return {name: build.loggers[name].FindLog(context).data()
+            for name in ("th", "vel", "frame", "min_distance",
+                         "active_constraints")}
 
 
 @pytest.mark.parametrize("arm", [KinematicArm, DynamicArm])
@@ -82,15 +83,13 @@ def test_folding_the_elbow_stops_the_forearm_at_the_safety_distance():
     scenario.mixer.cartesian = [0.0] * 6
     scenario.mixer.joint = [1.0] * 7
     scenario.joint_task = JointVelocities(velocity=[0, 0, 0, 1.0, 0, 0, 0])
-    diagram = MakeRmrcDiagram(scenario, log=True)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, log=True)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(3.0)
     context = simulator.get_context()
-    e1 = np.rad2deg(diagram.GetSubsystemByName("log_th").FindLog(
-        context).data()[3])
-    distance = diagram.GetSubsystemByName("log_min_distance").FindLog(
-        context).data()[0]
-    guard = diagram.GetSubsystemByName("guard")
+    e1 = np.rad2deg(build.loggers["th"].FindLog(context).data()[3])
+    distance = build.loggers["min_distance"].FindLog(context).data()[0]
+    guard = build.systems.guard
     closest = guard.GetOutputPort("closest_pair").Eval(
         guard.GetMyContextFromRoot(context))
     print(f"E1 from 90 deg stops at {e1[-1]:.1f} deg (limit 137), "
@@ -111,14 +110,13 @@ def test_far_from_everything_the_guard_changes_no_bit():
     guarded = run(LoadScenario(), 8.0)
     scenario = LoadScenario()
     scenario.collision = None
-    free = MakeRmrcDiagram(scenario, log=True)
-    simulator = Simulator(free)
+    free = BuildRmrcDiagram(scenario, log=True)
+    simulator = Simulator(free.diagram)
     simulator.AdvanceTo(8.0)
     context = simulator.get_context()
     for name in ("th", "vel"):
         np.testing.assert_array_equal(
-            guarded[name],
-            free.GetSubsystemByName(f"log_{name}").FindLog(context).data())
+            guarded[name], free.loggers[name].FindLog(context).data())
     assert guarded["active_constraints"].max() == 0
 
 
@@ -150,12 +148,11 @@ def test_the_real_arm_stops_above_the_table_too():
     scenario = LoadScenario("diagrams/hardware.yaml")
     scenario.target.poses = [UNDER_THE_TABLE]
     scenario.meshcat = False
-    simulator, diagram, _ = HardwareWithEmulatedDriver(scenario)
+    simulator, build, _ = HardwareWithEmulatedDriver(scenario)
     simulator.AdvanceTo(6.0)
     context = simulator.get_context()
-    tool = diagram.GetSubsystemByName("log_frame").FindLog(context).data()[9:]
-    distance = diagram.GetSubsystemByName("log_min_distance").FindLog(
-        context).data()
+    tool = build.loggers["frame"].FindLog(context).data()[9:]
+    distance = build.loggers["min_distance"].FindLog(context).data()
     print(f"real arm: tool ends at {tool[:, -1].round(2)} mm, smallest "
           f"clearance {distance.min():.3f} mm")
     assert tool[2].min() >= TABLE_TOP_MM + SAFETY_MM - 1.0
@@ -177,12 +174,12 @@ def test_meshcat_draws_the_obstacles_and_the_closest_pair():
         name="post", shape=Box(size_mm=[50.0, 50.0, 300.0]),
         pose=Pose(xyz_mm=[300.0, 600.0, 250.0])))
     scenario.target.poses = [UNDER_THE_TABLE]
-    diagram = MakeRmrcDiagram(scenario, meshcat)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(4.0)
     for name in ("table", "post"):
         assert meshcat.HasPath(f"pa10disp/arm/obstacle/{name}"), name
-    guard = diagram.GetSubsystemByName("guard")
+    guard = build.systems.guard
     closest = guard.GetOutputPort("closest_pair").Eval(
         guard.GetMyContextFromRoot(simulator.get_context()))
     # The tool point held above the table: the pair's points 20 mm apart,
@@ -205,7 +202,7 @@ def test_meshcat_draws_the_obstacles_and_the_closest_pair():
                                atol=0.5)
     # Lifted off the table the red clears: the nearest pair is then the
     # tool beside the W1 housing, 25 mm apart, drawn orange.
-    move = diagram.GetSubsystemByName("move")
+    move = build.systems.move
     move.com_move(move.GetMyMutableContextFromRoot(
         simulator.get_mutable_context()), frame_from_transform(
             StartHandFrame(scenario)))
@@ -266,22 +263,21 @@ def test_random_worlds_never_come_closer_than_the_safety_distance(
     scenario.target.poses = [Pose(xyz_mm=list(target),
                                   rpy_deg=[0.0, 0.0, 75.0])]
     try:
-        diagram = MakeRmrcDiagram(scenario, log=True)
+        build = BuildRmrcDiagram(scenario, log=True)
     except ValueError as e:
         # An obstacle placed on the arm: refused, naming the pair.
         assert str(e).startswith("scenario: initial_joint_angles_deg: ")
         assert " mm inside " in str(e) or " mm from " in str(e), e
         return
-    simulator = Simulator(diagram)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(0.0)
     context = simulator.get_context()
-    guard = diagram.GetSubsystemByName("guard")
+    guard = build.systems.guard
     start = guard.GetOutputPort("min_distance").Eval(
         guard.GetMyContextFromRoot(context))[0]
     assert start >= SAFETY_MM
     simulator.AdvanceTo(2.0)
-    distance = diagram.GetSubsystemByName("log_min_distance").FindLog(
-        context).data()
+    distance = build.loggers["min_distance"].FindLog(context).data()
     COUNTS["tried"] += 1
     COUNTS["violations"] += int(distance.min() < SAFETY_MM - 0.5)
     assert distance.min() >= SAFETY_MM - 0.5
@@ -300,9 +296,9 @@ def test_the_display_shows_the_pair_the_guard_holds_not_the_wrist():
     scenario = LoadScenario()
     scenario.target.poses = [UNDER_THE_TABLE]
     meshcat = Meshcat()
-    diagram = MakeRmrcDiagram(scenario, meshcat)
-    simulator = Simulator(diagram)
-    guard = diagram.GetSubsystemByName("guard")
+    build = BuildRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(build.diagram)
+    guard = build.systems.guard
     context = guard.GetMyContextFromRoot(simulator.get_context())
     seen = 0
     for k in range(1, 300):

@@ -18,7 +18,8 @@ from browser import arm_blue_pixels, chromium, screenshot, screenshot_until
 from pa10drake.pa10 import JOINT_NAMES, VELOCITY_LIMITS
 from pa10drake.scenario import JointVelocities, LoadScenario
 from pa10drake.frames import frame_from_transform
-from pa10drake.station import MakeModel, MakeRmrcDiagram, StartHandFrame
+from pa10drake.station import (
+    BuildRmrcDiagram, MakeModel, MakeRmrcDiagram, StartHandFrame)
 from pa10drake.systems import (
     SPEC_DEFAULT_CHANNEL, Pa10Display, PoseSliders, VelocitySliders)
 from pa10drake.lcmtypes import lcmt_pa10_status
@@ -158,12 +159,11 @@ def test_sliders_take_the_specification_channel(meshcat):
 
 def test_joint_teleop_sliders_drive_the_arm(meshcat):
     scenario = LoadScenario("diagrams/joint_teleop.yaml")
-    diagram = MakeRmrcDiagram(scenario, meshcat, log=True)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, meshcat, log=True)
+    simulator = Simulator(build.diagram)
     meshcat.SetSliderValue("E2 (rad/s)", 1.0)
     simulator.AdvanceTo(1.0)
-    th = diagram.GetSubsystemByName("log_th").FindLog(
-        simulator.get_context()).data()
+    th = build.loggers["th"].FindLog(simulator.get_context()).data()
     q0 = scenario.initial_positions()
     moved = th[:, -1] - q0
     # E2 turned at the slider's 1 rad/s; no other joint moved.
@@ -206,14 +206,13 @@ def test_pose_sliders_start_at_the_frame_follow_the_sliders_and_go_home(
 
 def test_pose_teleop_moves_the_hand_to_the_sliders(meshcat):
     scenario = LoadScenario("diagrams/pose_teleop.yaml")
-    diagram = MakeRmrcDiagram(scenario, meshcat, log=True)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, meshcat, log=True)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(1.0)
     context = simulator.get_context()
 
     def log(name):
-        return diagram.GetSubsystemByName(f"log_{name}").FindLog(
-            context).data()
+        return build.loggers[name].FindLog(context).data()
 
     start = frame_from_transform(StartHandFrame(scenario))
     # Untouched sliders: the arm waits (settling only the sliders' rounding).
@@ -251,8 +250,8 @@ def test_the_arm_shows_joints_held_at_a_limit_or_at_a_speed_limit(meshcat):
     scenario.mixer.cartesian = [0.0] * 6
     scenario.mixer.joint = [1.0] * 7
     scenario.joint_task = JointVelocities(velocity=[0, 0, 0, 1.0, 0, 0, 10.0])
-    diagram = MakeRmrcDiagram(scenario, meshcat)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(0.2)
     assert band(meshcat, "W2") == (True, rgba(JOINT_COLOURS[SPEED_LIMITED]))
     for name in ("S1", "S2", "S3", "E1", "E2", "W1"):
@@ -262,9 +261,9 @@ def test_the_arm_shows_joints_held_at_a_limit_or_at_a_speed_limit(meshcat):
     # W2 too, at its 255° limit since 0.7 s.
     assert band(meshcat, "W2") == (True, rgba(JOINT_COLOURS[AT_LIMIT]))
     # The band sits at the elbow, around E1's axis.
-    th = diagram.GetSubsystemByName("vel_7dof").GetOutputPort("th").Eval(
-        diagram.GetSubsystemByName("vel_7dof").GetMyContextFromRoot(
-            simulator.get_context()))
+    arm = build.systems.arm
+    th = arm.GetOutputPort("th").Eval(
+        arm.GetMyContextFromRoot(simulator.get_context()))
     assert np.rad2deg(th[3]) == pytest.approx(137.0, abs=0.01)
     plant = MakeModel(scenario).plant
     plant_context = plant.CreateDefaultContext()
@@ -277,7 +276,7 @@ def test_the_arm_shows_joints_held_at_a_limit_or_at_a_speed_limit(meshcat):
                                atol=1e-9)
     axis = X_WE1.rotation() @ plant.GetJointByName("E1").revolute_axis()
     np.testing.assert_allclose(X_WBand[:3, 2], axis, atol=1e-9)
-    source = diagram.GetSubsystemByName("joint_velocity")
+    source = build.systems.joint_task
     source.get_mutable_source_value(source.GetMyMutableContextFromRoot(
         simulator.get_mutable_context())).set_value(
             np.array([0, 0, 0, -0.5, 0, 0, -0.5]))
@@ -318,10 +317,10 @@ def test_teleop_needs_meshcat():
 
 def test_display_draws_arm_target_tool_and_trail(meshcat):
     scenario = LoadScenario()
-    diagram = MakeRmrcDiagram(scenario, meshcat)
-    display = diagram.GetSubsystemByName("pa10disp")
+    build = BuildRmrcDiagram(scenario, meshcat)
+    display = build.display
     assert display.GetInputPort("th").size() == 7
-    Simulator(diagram).AdvanceTo(3.0)
+    Simulator(build.diagram).AdvanceTo(3.0)
     for path in ("pa10disp/arm", "pa10disp/target/x", "pa10disp/tool/z",
                  "pa10disp/trail/1"):
         assert meshcat.HasPath(path), path

@@ -57,8 +57,7 @@ def run(scenario, duration=None):
     simulator = Simulator(build.diagram)
     simulator.AdvanceTo(duration if duration is not None
                         else scenario.duration)
-    return (build.diagram, simulator,
-            build.LogArrays(simulator.get_context()))
+    return build, simulator, build.LogArrays(simulator.get_context())
 
 
 def guiding(text):
@@ -116,12 +115,12 @@ def test_gravity_compensation_of_a_1_kg_tool_through_its_orientations():
     scenario.target = Waypoints(  # held at the start for the tare
         poses=[Pose(xyz_mm=p, rpy_deg=rpy) for rpy in [[0, 0, 75]] + turns],
         dwell_time=0.6)
-    diagram, simulator, log = run(scenario, 11.0)
+    build, simulator, log = run(scenario, 11.0)
     context = simulator.get_context()
-    move = diagram.GetSubsystemByName("move")
+    move = build.systems.move
     assert move.waypoint_index(move.GetMyContextFromRoot(context)) == \
         len(turns)
-    conditioner = diagram.GetSubsystemByName("ft_cond")
+    conditioner = build.systems.force.conditioner
     bias = conditioner.get_bias(conditioner.GetMyContextFromRoot(context))
     np.testing.assert_allclose(bias, [1.5, -2, 0.5, 0.05, -0.03, 0.02],
                                atol=0.05)
@@ -154,10 +153,9 @@ def test_press_and_slide_on_the_table_holds_10_n_while_sliding_200_mm():
         "force_task: !PressAndSlide {force_n: 10, axis: '-z', "
         "slide_mm: [200, 0, 0], slide_speed_mm_s: 20}}"))
     build = BuildRmrcDiagram(scenario, log=True)
-    diagram = build.diagram
-    simulator = Simulator(diagram)
+    simulator = Simulator(build.diagram)
     context = simulator.get_context()
-    plant = diagram.GetSubsystemByName("vel_7dof").plant()
+    plant = build.systems.arm.plant()
     plant_context = plant.GetMyContextFromRoot(context)
     times, normal = [], []
     for t in np.arange(0.01, scenario.duration, 0.01):
@@ -177,7 +175,7 @@ def test_press_and_slide_on_the_table_holds_10_n_while_sliding_200_mm():
     contact = times[np.argmax(normal > 0.5)]
     settled = (times > contact + 1.0)
     assert np.all(np.abs(normal[settled] - 10.0) < 1.0)
-    controller = diagram.GetSubsystemByName("force_ctrl")
+    controller = build.systems.force.controller
     t_c = controller.contact_time(controller.GetMyContextFromRoot(context))
     sliding = (times > t_c + 1.0) & (times < t_c + 1.0 + 10.0)
     rms = np.sqrt(np.mean((normal[sliding] - 10.0) ** 2))
@@ -199,8 +197,8 @@ def test_force_above_the_limit_stops_the_arm_and_latches_until_reset():
         "{arm: !DynamicArm {}, meshcat: false, "
         "force_sensor: {limit_n: 150}, "
         "pushes: [{t0_s: 1.0, duration_s: 0.05, force_n: [0, 200, 0]}]}"))
-    diagram, simulator, log = run(scenario, 2.5)
-    stop = diagram.GetSubsystemByName("force_stop")
+    build, simulator, log = run(scenario, 2.5)
+    stop = build.systems.force.stop
     stop_context = stop.GetMyContextFromRoot(simulator.get_context())
     t = log["t"]
     tripped = t[np.argmax(log["stopped"] > 0)]
@@ -475,8 +473,8 @@ def test_every_scenario_block_of_the_force_guide_builds():
     assert len(blocks) >= 4
     meshcat = Meshcat()
     for block in blocks:
-        diagram = MakeRmrcDiagram(LoadScenario(data=block), meshcat)
-        assert diagram.GetSubsystemByName("ft_cond") is not None, block
+        build = BuildRmrcDiagram(LoadScenario(data=block), meshcat)
+        assert build.systems.force is not None, block
         meshcat.DeleteAddedControls()
 
 

@@ -16,7 +16,7 @@ from pa10drake.frames import (
 from pa10drake.pa10 import POSITION_LIMITS
 from pa10drake.scenario import (
     GamepadTeleop, JointTeleop, LoadScenario, PoseTeleop)
-from pa10drake.station import MakeRmrcDiagram
+from pa10drake.station import BuildRmrcDiagram
 from pa10drake.systems import ForwardKinematics
 
 # The specification's example tool: 150 mm along flange z, Ry(pi) Rz(pi/4).
@@ -161,8 +161,8 @@ def test_every_scenario_sets_the_specification_tool_in_pa10fk(source):
     teleop = isinstance(scenario.joint_task, JointTeleop) or isinstance(
         scenario.target, (PoseTeleop, GamepadTeleop))
     meshcat = Meshcat() if teleop else None  # the page's controls need one
-    diagram = MakeRmrcDiagram(scenario, meshcat, lcm=DrakeLcm("memq://"))
-    pa10fk = diagram.GetSubsystemByName("pa10fk")
-    context = pa10fk.GetMyContextFromRoot(diagram.CreateDefaultContext())
+    build = BuildRmrcDiagram(scenario, meshcat, lcm=DrakeLcm("memq://"))
+    pa10fk = build.systems.pa10fk
+    context = pa10fk.GetMyContextFromRoot(build.diagram.CreateDefaultContext())
     np.testing.assert_allclose(pa10fk.get_tool(context), SPEC_TOOL,
                                atol=1e-12)

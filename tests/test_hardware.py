@@ -100,12 +100,12 @@ def test_hardware_diagram_reaches_a_waypoint_with_the_emulated_driver():
     scenario = LoadScenario("diagrams/hardware.yaml")
     scenario.target.poses = scenario.target.poses[:1]
     # The emulated driver runs beside the hardware diagram, stepped with it.
-    simulator, diagram, driver = HardwareWithEmulatedDriver(scenario)
+    simulator, build, driver = HardwareWithEmulatedDriver(scenario)
     simulator.AdvanceTo(8.0)
     context = simulator.get_context()  # loggers find their log from the root
-    state = diagram.GetSubsystemByName("log_state").FindLog(context).data()[0]
+    state = build.loggers["state"].FindLog(context).data()[0]
     assert state.max() == 1.0
-    frame = diagram.GetSubsystemByName("log_frame").FindLog(context).data()
+    frame = build.loggers["frame"].FindLog(context).data()
     arrival = np.argmax(state > 0.5)
     target = frame_from_transform(scenario.target.poses[0].transform())
     assert np.linalg.norm(frame[9:, arrival] - target[9:]) <= 1.0

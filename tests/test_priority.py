@@ -9,7 +9,7 @@ from dh_model import dh_flange_pose, rotation_log
 from pa10drake.frames import compose_frames, frame_from_transform, pack_sequence
 from pa10drake.pa10 import VELOCITY_LIMITS
 from pa10drake.scenario import LoadScenario, Posture
-from pa10drake.station import MakeRmrcDiagram
+from pa10drake.station import BuildRmrcDiagram
 from pa10drake.systems import (
     ElbowSwivel, ForwardKinematics, JacobianInverse, PostureTask)
 from pa10drake.rmrc.jacobian_inverse import (
@@ -70,11 +70,10 @@ def test_diagnostics_report_damping_scale_and_fault():
 
 def test_diagnostics_are_logged_by_sim(tmp_path):
     scenario = LoadScenario()
-    diagram = MakeRmrcDiagram(scenario, log=True)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, log=True)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(0.2)
-    log = diagram.GetSubsystemByName("log_diagnostics").FindLog(
-        simulator.get_context()).data()
+    log = build.loggers["diagnostics"].FindLog(simulator.get_context()).data()
     assert log.shape[0] == DIAGNOSTICS_SIZE
     assert np.all(log[D["sigma_1"]] > 0)
 
@@ -174,13 +173,13 @@ def hand_and_posture_errors(posture_on):
     target = compose_frames(frame_from_transform(
                                 scenario.base_in_world.transform()),
                             fk.GetOutputPort("frame").Eval(context))
-    diagram = MakeRmrcDiagram(scenario, log=True)
-    root = diagram.CreateDefaultContext()
-    move = diagram.GetSubsystemByName("move")
+    build = BuildRmrcDiagram(scenario, log=True)
+    root = build.diagram.CreateDefaultContext()
+    move = build.systems.move
     move.com_move(move.GetMyMutableContextFromRoot(root), target)
-    Simulator(diagram, root).AdvanceTo(3.0)
-    frame = diagram.GetSubsystemByName("log_frame").FindLog(root).data()
-    th = diagram.GetSubsystemByName("log_th").FindLog(root).data()
+    Simulator(build.diagram, root).AdvanceTo(3.0)
+    frame = build.loggers["frame"].FindLog(root).data()
+    th = build.loggers["th"].FindLog(root).data()
     hand = np.linalg.norm(frame[9:] - target[9:, None], axis=0)
     posture = np.linalg.norm(
         th - np.deg2rad(scenario.joint_task.nominal_deg)[:, None], axis=0)
@@ -212,12 +211,12 @@ def test_posture_task_refuses_bad_values():
 
 def test_elbow_scenario_swings_the_elbow_with_the_hand_still():
     scenario = LoadScenario("diagrams/elbow_swing.yaml")
-    diagram = MakeRmrcDiagram(scenario, log=True)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, log=True)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(10.0)
     context = simulator.get_context()
-    th = diagram.GetSubsystemByName("log_th").FindLog(context).data()
-    frame = diagram.GetSubsystemByName("log_frame").FindLog(context).data()
+    th = build.loggers["th"].FindLog(context).data()
+    frame = build.loggers["frame"].FindLog(context).data()
     target = frame_from_transform(scenario.target.poses[0].transform())
     swivel = [ElbowSwivel.SwivelAngle(th[:, k])
               for k in range(0, th.shape[1], 50)]

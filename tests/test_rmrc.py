@@ -18,7 +18,7 @@ from pa10drake.frames import compose_frames, frame_from_transform
 from pa10drake.pa10 import POSITION_LIMITS, VELOCITY_LIMITS
 from pa10drake.scenario import (
     DynamicArm, HardwareArm, KinematicArm, LoadScenario, Pose)
-from pa10drake.station import AddRmrc, MakeRmrcDiagram
+from pa10drake.station import AddRmrc, BuildRmrcDiagram, MakeRmrcDiagram
 from pa10drake.systems import ForwardKinematics
 
 ARMS = {"kinematic": KinematicArm, "dynamic": DynamicArm}
@@ -35,19 +35,19 @@ def world_tool_frame(scenario, q):
                           fk.GetOutputPort("frame").Eval(context))
 
 
-def run_to_target(diagram, target, time_limit, joint_velocity=None):
-    """Runs a fresh Context toward ``target`` until arrival or the time
-    limit; returns (context, arrived)."""
-    context = diagram.CreateDefaultContext()
-    move = diagram.GetSubsystemByName("move")
+def run_to_target(build, target, time_limit, joint_velocity=None):
+    """Runs a fresh Context of ``build``'s diagram toward ``target`` until
+    arrival or the time limit; returns (context, arrived)."""
+    context = build.diagram.CreateDefaultContext()
+    move = build.systems.move
     move.com_move(move.GetMyMutableContextFromRoot(context), target)
     if joint_velocity is not None:
-        source = diagram.GetSubsystemByName("joint_velocity")
+        source = build.systems.joint_task
         source.get_mutable_source_value(
             source.GetMyMutableContextFromRoot(context)).set_value(
                 joint_velocity)
-    frm_ctrl = diagram.GetSubsystemByName("frm_ctrl")
-    simulator = Simulator(diagram, context)
+    frm_ctrl = build.systems.frm_ctrl
+    simulator = Simulator(build.diagram, context)
 
     def arrived(root_context):
         state = frm_ctrl.GetOutputPort("state").Eval(
@@ -61,18 +61,18 @@ def run_to_target(diagram, target, time_limit, joint_velocity=None):
     return context, status.reason() == status.ReturnReason.kReachedTerminationCondition
 
 
-def hand_error(diagram, context, target):
-    frame = diagram.GetSubsystemByName("coord_trans").GetOutputPort(
-        "out").Eval(diagram.GetSubsystemByName("coord_trans")
-                    .GetMyContextFromRoot(context))
+def hand_error(build, context, target):
+    coord_trans = build.systems.coord_trans
+    frame = coord_trans.GetOutputPort("out").Eval(
+        coord_trans.GetMyContextFromRoot(context))
     position = np.linalg.norm(frame[9:] - target[9:])
     angle = rotation_angle(frame[:9].reshape(3, 3).T
                            @ np.asarray(target[:9]).reshape(3, 3))
     return position, angle
 
 
-def logged(diagram, context, name):
-    return diagram.GetSubsystemByName(f"log_{name}").FindLog(context)
+def logged(build, context, name):
+    return build.loggers[name].FindLog(context)
 
 
 @pytest.mark.parametrize("mode", ["kinematic", "dynamic"])
@@ -80,7 +80,7 @@ def test_random_world_targets_reached_within_limits(mode):
     scenario = LoadScenario()
     scenario.arm = ARMS[mode]()
     scenario.frm_ctrl.k_pv = 0.3
-    diagram = MakeRmrcDiagram(scenario, log=True)
+    build = BuildRmrcDiagram(scenario, log=True)
     q0 = scenario.initial_positions()
     rng = np.random.default_rng(20261214)
     reached = 0
@@ -88,13 +88,13 @@ def test_random_world_targets_reached_within_limits(mode):
     trials = 50
     for _ in range(trials):
         target = world_tool_frame(scenario, q0 + rng.uniform(-0.15, 0.15, 7))
-        context, arrived = run_to_target(diagram, target, time_limit=6.0)
-        position, angle = hand_error(diagram, context, target)
+        context, arrived = run_to_target(build, target, time_limit=6.0)
+        position, angle = hand_error(build, context, target)
         if arrived and position <= 2.0 and angle <= 0.01:
             reached += 1
             worst_position = max(worst_position, position)
             worst_angle = max(worst_angle, angle)
-        log = logged(diagram, context, "th")
+        log = logged(build, context, "th")
         th = log.data()
         assert np.all(np.abs(th) <= POSITION_LIMITS[:, None] + 1e-12)
         speed = np.abs(np.diff(th, axis=1)) / np.diff(log.sample_times())
@@ -108,21 +108,20 @@ def test_redundancy_joint_task_moves_arm_without_spoiling_hand():
     scenario = LoadScenario()
     scenario.frm_ctrl.k_pv = 0.3
     scenario.mixer.joint = [0.1] * 7
-    diagram = MakeRmrcDiagram(scenario, log=True)
+    build = BuildRmrcDiagram(scenario, log=True)
     q0 = scenario.initial_positions()
     target = world_tool_frame(scenario, q0)
     # Hold the hand where it is while the joint task asks E2 to turn.
     pull = np.array([0.0, 0.0, 0.0, 0.0, 0.5, 0.0, 0.0])
-    context = diagram.CreateDefaultContext()
-    diagram.GetSubsystemByName("move").com_move(
-        diagram.GetSubsystemByName("move").GetMyMutableContextFromRoot(
-            context), target)
-    source = diagram.GetSubsystemByName("joint_velocity")
+    context = build.diagram.CreateDefaultContext()
+    move = build.systems.move
+    move.com_move(move.GetMyMutableContextFromRoot(context), target)
+    source = build.systems.joint_task
     source.get_mutable_source_value(
         source.GetMyMutableContextFromRoot(context)).set_value(pull)
-    Simulator(diagram, context).AdvanceTo(3.0)
-    th = logged(diagram, context, "th").data()
-    position, angle = hand_error(diagram, context, target)
+    Simulator(build.diagram, context).AdvanceTo(3.0)
+    th = logged(build, context, "th").data()
+    position, angle = hand_error(build, context, target)
     # The arm moved in its null space ...
     null_motion = np.linalg.norm(th[:, -1] - q0)
     assert null_motion > 0.1
@@ -133,25 +132,24 @@ def test_redundancy_joint_task_moves_arm_without_spoiling_hand():
 
     # Without the joint task the arm stays still.
     scenario.mixer.joint = [0.0] * 7
-    still = MakeRmrcDiagram(scenario, log=True)
-    context = still.CreateDefaultContext()
-    still.GetSubsystemByName("move").com_move(
-        still.GetSubsystemByName("move").GetMyMutableContextFromRoot(context),
-        target)
-    Simulator(still, context).AdvanceTo(1.0)
+    still = BuildRmrcDiagram(scenario, log=True)
+    context = still.diagram.CreateDefaultContext()
+    move = still.systems.move
+    move.com_move(move.GetMyMutableContextFromRoot(context), target)
+    Simulator(still.diagram, context).AdvanceTo(1.0)
     th = logged(still, context, "th").data()
     assert np.linalg.norm(th[:, -1] - q0) < 1e-6
 
 
 def test_default_tour_visits_every_waypoint_in_order():
     scenario = LoadScenario()
-    diagram = MakeRmrcDiagram(scenario, log=True)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, log=True)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(scenario.duration)
     context = simulator.get_context()
-    state = logged(diagram, context, "state").data()[0]
-    target = logged(diagram, context, "target").data()
-    frame = logged(diagram, context, "frame").data()
+    state = logged(build, context, "state").data()[0]
+    target = logged(build, context, "target").data()
+    frame = logged(build, context, "frame").data()
     arrivals = np.flatnonzero(np.diff(state) > 0.5) + 1
     assert len(arrivals) >= len(scenario.target.poses)
     for k, pose in enumerate(scenario.target.poses):
@@ -175,11 +173,10 @@ def test_every_scenario_file_loads_and_steps(name):
         return
     from pydrake.geometry import Meshcat
     meshcat = Meshcat() if scenario.meshcat else None
-    diagram = MakeRmrcDiagram(scenario, meshcat, log=True)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, meshcat, log=True)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(0.05)
-    th = diagram.GetSubsystemByName("log_th").FindLog(
-        simulator.get_context()).data()
+    th = build.loggers["th"].FindLog(simulator.get_context()).data()
     assert np.all(np.isfinite(th)) and th.shape[1] >= 50
 
 
@@ -256,11 +253,11 @@ def test_one_pa10_model_per_build_shared_by_every_system(arm, monkeypatch):
     assert systems.joint_task._plant is plant
     if arm is DynamicArm:
         assert systems.arm.plant() is plant
-    diagram = MakeRmrcDiagram(scenario, Meshcat())
+    build = BuildRmrcDiagram(scenario, Meshcat())
     assert len(parses) == 2  # one more build, one more model
-    display = diagram.GetSubsystemByName("pa10disp")
-    assert display.GetSubsystemByName("tool_fk").plant() is \
-        diagram.GetSubsystemByName("pa10fk").plant()
+    # pa10disp has no accessor for its tool_fk.
+    assert build.display.GetSubsystemByName("tool_fk").plant() is \
+        build.systems.pa10fk.plant()
 
 
 def test_diagram_names_follow_the_specification():

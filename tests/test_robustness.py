@@ -13,7 +13,7 @@ from pa10drake.frames import compose_frames, frame_from_transform
 from pa10drake.pa10 import POSITION_LIMITS, VELOCITY_LIMITS
 from pa10drake.scenario import (
     DynamicArm, JointLimits, KinematicArm, LoadScenario, Pose, Posture)
-from pa10drake.station import MakeRmrcDiagram
+from pa10drake.station import BuildRmrcDiagram
 from pa10drake.systems import ForwardKinematics, FrameController, JacobianInverse
 
 # CI runs a fixed, derandomized sample. `make soak` runs 10,000 closed-loop
@@ -38,13 +38,13 @@ def count(name, violated):
 
 
 def run(scenario, duration):
-    diagram = MakeRmrcDiagram(scenario, log=True)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, log=True)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(duration)
     context = simulator.get_context()
 
     def log(name):
-        return diagram.GetSubsystemByName(f"log_{name}").FindLog(context)
+        return build.loggers[name].FindLog(context)
 
     return (log("th").sample_times(), log("th").data(), log("vel").data(),
             log("state").data()[0], log("frame").data())
@@ -147,14 +147,14 @@ def test_target_beyond_a_joint_limit_stops_short(kind):
 def test_garbage_joint_task_holds_the_arm_still():
     scenario = LoadScenario()
     scenario.mixer.joint = [1.0] * 7
-    diagram = MakeRmrcDiagram(scenario, log=True)
-    context = diagram.CreateDefaultContext()
-    source = diagram.GetSubsystemByName("joint_velocity")
+    build = BuildRmrcDiagram(scenario, log=True)
+    context = build.diagram.CreateDefaultContext()
+    source = build.systems.joint_task
     source.get_mutable_source_value(
         source.GetMyMutableContextFromRoot(context)).set_value(
             np.full(7, np.nan))
-    Simulator(diagram, context).AdvanceTo(0.5)
-    th = diagram.GetSubsystemByName("log_th").FindLog(context).data()
+    Simulator(build.diagram, context).AdvanceTo(0.5)
+    th = build.loggers["th"].FindLog(context).data()
     assert np.all(np.isfinite(th))
     np.testing.assert_array_equal(th[:, -1], scenario.initial_positions())
 
@@ -234,18 +234,18 @@ def test_frm_ctrl_speed_never_exceeds_v_m(q_ref, q_cur, k_pv, v_m, k_pr):
 # One diagram per arm mode, reused: each example gets a fresh Context and
 # sets its base, tool, gains, weights and target through the services (their
 # values live in the Context), as a Monte-Carlo user would.
-_CLOSED_LOOP_DIAGRAMS = {}
+_CLOSED_LOOP_BUILDS = {}
 
 
-def closed_loop_diagram(kind, joint_limits):
+def closed_loop_build(kind, joint_limits):
     key = (kind, joint_limits)
-    if key not in _CLOSED_LOOP_DIAGRAMS:
+    if key not in _CLOSED_LOOP_BUILDS:
         scenario = LoadScenario()
         unguarded(scenario)
         scenario.arm = ARMS[kind]()
         scenario.jinv.joint_limits = JointLimits() if joint_limits else None
-        _CLOSED_LOOP_DIAGRAMS[key] = MakeRmrcDiagram(scenario, log=True)
-    return _CLOSED_LOOP_DIAGRAMS[key]
+        _CLOSED_LOOP_BUILDS[key] = BuildRmrcDiagram(scenario, log=True)
+    return _CLOSED_LOOP_BUILDS[key]
 
 
 
@@ -273,41 +273,35 @@ angle = st.floats(-180.0, 180.0)
 def test_closed_loop_never_nan_never_past_a_limit(
         dq, base_xyz, base_rpy, tool_xyz, tool_rpy, k_pv, v_m, k_pr,
         joint_weight, joint_velocity, kind, joint_limits):
-    diagram = closed_loop_diagram(kind, joint_limits)
-    root = diagram.CreateDefaultContext()
+    build = closed_loop_build(kind, joint_limits)
+    systems = build.systems
+    root = build.diagram.CreateDefaultContext()
 
-    def service(name):
-        system = diagram.GetSubsystemByName(name)
-        return system, system.GetMyMutableContextFromRoot(root)
+    def context_of(system):
+        return system.GetMyMutableContextFromRoot(root)
 
     X_WB = frame_from_transform(
         Pose(xyz_mm=base_xyz, rpy_deg=base_rpy).transform())
     tool = frame_from_transform(
         Pose(xyz_mm=tool_xyz, rpy_deg=tool_rpy).transform())
-    for name in ("coord_trans", "tr_jacob"):
-        system, context = service(name)
-        system.set_trans(context, X_WB)
-    system, context = service("pa10fk")
-    system.set_tool(context, tool)
-    system, context = service("frm_ctrl")
-    system.set_param(context, k_pv, v_m, k_pr)
-    system, context = service("mixer")
-    system.set_weight(context, "joint", joint_weight)
-    system, context = service("joint_velocity")
-    system.get_mutable_source_value(context).set_value(
-        np.asarray(joint_velocity))
+    for system in (systems.coord_trans, systems.tr_jacob):
+        system.set_trans(context_of(system), X_WB)
+    systems.pa10fk.set_tool(context_of(systems.pa10fk), tool)
+    systems.frm_ctrl.set_param(context_of(systems.frm_ctrl), k_pv, v_m, k_pr)
+    systems.mixer.set_weight(context_of(systems.mixer), "joint", joint_weight)
+    systems.joint_task.get_mutable_source_value(
+        context_of(systems.joint_task)).set_value(np.asarray(joint_velocity))
     q0 = LoadScenario().initial_positions()
     q_target = np.clip(q0 + dq, -POSITION_LIMITS, POSITION_LIMITS)
     fk = ForwardKinematics(tool=tool)
     fk_context = fk.CreateDefaultContext()
     fk.GetInputPort("th").FixValue(fk_context, q_target)
-    system, context = service("move")
-    system.com_move(context, compose_frames(
+    systems.move.com_move(context_of(systems.move), compose_frames(
         X_WB, fk.GetOutputPort("frame").Eval(fk_context)))
-    Simulator(diagram, root).AdvanceTo(0.4)
-    log = diagram.GetSubsystemByName("log_th").FindLog(root)
+    Simulator(build.diagram, root).AdvanceTo(0.4)
+    log = build.loggers["th"].FindLog(root)
     th = log.data()
-    vel = diagram.GetSubsystemByName("log_vel").FindLog(root).data()
+    vel = build.loggers["vel"].FindLog(root).data()
     violated = not (
         np.all(np.isfinite(th)) and np.all(np.isfinite(vel))
         and within_limits(th)

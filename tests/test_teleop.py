@@ -14,7 +14,7 @@ from test_display import click, wait_for_clicks
 
 from pa10drake.cli import _run
 from pa10drake.scenario import LoadScenario
-from pa10drake.station import MakeRmrcDiagram
+from pa10drake.station import BuildRmrcDiagram, MakeRmrcDiagram
 
 S1 = "S1 (rad/s)"
 
@@ -31,10 +31,10 @@ def held_input_travel(drop_lag, stall_s=0.5, hold_s=1.0):
     scenario = LoadScenario("diagrams/joint_teleop.yaml")
     scenario.duration = 3.0
     meshcat = Meshcat()
-    diagram = MakeRmrcDiagram(scenario, meshcat)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(build.diagram)
     simulator.set_target_realtime_rate(1.0)
-    arm = diagram.GetSubsystemByName("vel_7dof")
+    arm = build.systems.arm
     events = {}
 
     def monitor(context):
@@ -54,7 +54,7 @@ def held_input_travel(drop_lag, stall_s=0.5, hold_s=1.0):
 
     simulator.set_monitor(monitor)
     simulator.Initialize()
-    move = diagram.GetSubsystemByName("move")
+    move = build.systems.move
     _run(simulator, scenario, move, move.GetMyContextFromRoot(
         simulator.get_context()), drop_lag=drop_lag)
     th = arm.GetOutputPort("th").Eval(arm.GetMyContextFromRoot(
@@ -80,9 +80,9 @@ def test_without_dropping_the_lag_a_held_input_would_move_it_further():
 
 def test_home_in_joint_mode_drives_the_joints_back_to_the_start(meshcat):
     scenario = LoadScenario("diagrams/joint_teleop.yaml")
-    diagram = MakeRmrcDiagram(scenario, meshcat)
-    simulator = Simulator(diagram)
-    arm = diagram.GetSubsystemByName("vel_7dof")
+    build = BuildRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(build.diagram)
+    arm = build.systems.arm
     context = arm.GetMyContextFromRoot(simulator.get_context())
     meshcat.SetSliderValue("E1 (rad/s)", 0.5)
     meshcat.SetSliderValue("W2 (rad/s)", -1.0)
@@ -101,8 +101,8 @@ def test_home_in_joint_mode_drives_the_joints_back_to_the_start(meshcat):
 
 def test_stop_in_pose_mode_holds_the_hand_where_it_is(meshcat):
     scenario = LoadScenario("diagrams/pose_teleop.yaml")
-    diagram = MakeRmrcDiagram(scenario, meshcat, log=True)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, meshcat, log=True)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(0.5)
     x = meshcat.GetSliderValue("x (mm)")
     meshcat.SetSliderValue("x (mm)", x + 300.0)
@@ -111,8 +111,7 @@ def test_stop_in_pose_mode_holds_the_hand_where_it_is(meshcat):
     wait_for_clicks(meshcat, "stop (hold here)", 1)
     stopped = simulator.get_context().get_time()
     simulator.AdvanceTo(3.0)
-    log = diagram.GetSubsystemByName("log_frame").FindLog(
-        simulator.get_context())
+    log = build.loggers["frame"].FindLog(simulator.get_context())
     t, hand = log.sample_times(), log.data()[9:].T
     at_stop = hand[np.searchsorted(t, stopped)]
     assert at_stop[0] - hand[0, 0] > 100.0  # it was moving
@@ -139,12 +138,12 @@ def page_stop_latencies(scenario_file, button, start_moving, trials=3):
     if chromium() is None:
         pytest.skip("no Chromium here (apt-get install chromium)")
     meshcat = Meshcat()
-    diagram = MakeRmrcDiagram(LoadScenario(scenario_file), meshcat)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(LoadScenario(scenario_file), meshcat)
+    simulator = Simulator(build.diagram)
     simulator.set_target_realtime_rate(1.0)
-    frm_ctrl = diagram.GetSubsystemByName("frm_ctrl")
+    frm_ctrl = build.systems.frm_ctrl
     cartesian = any(LoadScenario(scenario_file).mixer.cartesian)
-    arm = diagram.GetSubsystemByName("vel_7dof")
+    arm = build.systems.arm
     steps = []
 
     def monitor(context):
@@ -251,10 +250,10 @@ def test_fine_pose_sliders_move_under_1_mm_and_0_2_degrees_per_pixel():
     from pa10drake.station import ReachableWorkspace
     scenario = LoadScenario("diagrams/pose_teleop.yaml")
     meshcat = Meshcat()
-    diagram = MakeRmrcDiagram(scenario, meshcat)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, meshcat)
+    simulator = Simulator(build.diagram)
     simulator.Initialize()
-    sliders = diagram.GetSubsystemByName("pose_slider")
+    sliders = build.systems.move
     # The coarse sliders span the reachable workspace above the table.
     for (label, low, high, _), (wlow, whigh) in zip(
             sliders.ranges()[:3], ReachableWorkspace(scenario).ranges()):

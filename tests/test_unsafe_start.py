@@ -13,7 +13,7 @@ from pydrake.systems.analysis import Simulator
 from emulated_driver import HardwareWithEmulatedDriver
 from test_hardware_processes import _can_unshare, in_namespace, pa10drake
 from pa10drake.scenario import LoadScenario
-from pa10drake.station import MakeRmrcDiagram
+from pa10drake.station import BuildRmrcDiagram, MakeRmrcDiagram
 from pa10drake.guard.collision_guard import (
     MODE_WORDS, PASSES, RECOVERS, STOPPED_NOT_FINITE)
 
@@ -77,8 +77,8 @@ def worst_shrink(state):
     return worst
 
 
-def recovery_figures(diagram, context):
-    log = {name: diagram.GetSubsystemByName(f"log_{name}").FindLog(context)
+def recovery_figures(build, context):
+    log = {name: build.loggers[name].FindLog(context)
            for name in ("min_distance", "active_constraints", "state",
                         "guard_state")}
     t = log["min_distance"].sample_times()
@@ -121,10 +121,10 @@ def check_recovery(figures, name, lagging):
 def test_an_allowed_start_inside_recovers_then_goes_on(arm, name):
     scenario = LoadScenario(data=STARTS[name],
                             text=f"{{{ALLOWED}, arm: !{arm} {{}}}}")
-    diagram = MakeRmrcDiagram(scenario, log=True)
-    simulator = Simulator(diagram)
+    build = BuildRmrcDiagram(scenario, log=True)
+    simulator = Simulator(build.diagram)
     simulator.AdvanceTo(8.0)
-    check_recovery(recovery_figures(diagram, simulator.get_context()),
+    check_recovery(recovery_figures(build, simulator.get_context()),
                    f"{name}, {arm}", lagging=arm == "DynamicArm")
 
 
@@ -135,9 +135,9 @@ def test_the_real_arm_recovers_from_where_it_is(name):
     scenario = LoadScenario("diagrams/hardware.yaml")
     scenario = LoadScenario(data=STARTS[name], defaults=scenario)
     scenario.meshcat = False
-    simulator, diagram, _ = HardwareWithEmulatedDriver(scenario)
+    simulator, build, _ = HardwareWithEmulatedDriver(scenario)
     simulator.AdvanceTo(8.0)
-    check_recovery(recovery_figures(diagram, simulator.get_context()),
+    check_recovery(recovery_figures(build, simulator.get_context()),
                    f"{name}, emulated real arm", lagging=True)
 
 
@@ -164,8 +164,8 @@ def test_the_summary_and_the_log_name_the_pairs(tmp_path):
 
 def test_angles_not_finite_stop_the_arm_and_say_why():
     scenario = LoadScenario()
-    diagram = MakeRmrcDiagram(scenario)
-    guard = diagram.GetSubsystemByName("guard")
+    build = BuildRmrcDiagram(scenario)
+    guard = build.systems.guard
     context = guard.CreateDefaultContext()
     guard.GetInputPort("vel").FixValue(context, np.ones(7))
     guard.GetInputPort("y_jacob").FixValue(
