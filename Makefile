@@ -35,16 +35,19 @@ demo: $(STAMP)
 
 # pytest's exit code 5 (no tests collected) is a failure, not a pass.
 # `make test` asserts behaviour; the wall-clock measurements (a stop within
-# 100 ms, real time over LCM) are `make realtime`, for a quiet machine.
+# 100 ms, real time over LCM) are `make realtime`, for a quiet machine, one
+# test at a time. `make test` runs TEST_WORKERS pytest processes (each
+# test file in one of them: pytest-xdist's loadfile).
 # PYTEST_ARGS: more of pytest's options, e.g. PYTEST_ARGS='-k gamepad'.
 PYTEST_ARGS ?=
+TEST_WORKERS ?= 2
 define run_pytest
 	$(PY) -m pytest -q -ra $(1) $(PYTEST_ARGS); rc=$$?; \
 	if [ $$rc -eq 5 ]; then echo "make: pytest collected no tests" >&2; exit 1; fi; \
 	exit $$rc
 endef
 test: $(STAMP)
-	$(call run_pytest,-m "not realtime")
+	$(call run_pytest,-m "not realtime" -n $(TEST_WORKERS) --dist loadfile)
 
 realtime: $(STAMP)
 	$(call run_pytest,-m realtime -s)
