@@ -32,7 +32,6 @@ from pa10drake.rmrc import (
     ArmSimulator, CoordinateTransform, ElbowSwivel, ForwardKinematics,
     FrameController, JacobianInverse, JacobianTransform, JointJacobian, Mixer,
     MoveCommand, PostureTask, ScriptedPushes)
-from pa10drake.rmrc.jacobian_inverse import default_row_scale
 from pa10drake.scenario import (
     Box, CollisionParams, Cylinder, DynamicArm, ElbowSwing, ForceSensor,
     GamepadTeleop, HardwareArm, JointTeleop, JointVelocities, KinematicArm,
@@ -300,14 +299,13 @@ def _slider_ranges(scenario, model) -> list:
         ReachableWorkspace(scenario, model).ranges(), start)]
 
 
-def _make_jinv(params, k_pr, *, force=False) -> JacobianInverse:
-    # One number for a radian's length: frm_ctrl's k_pr also scales jinv's
-    # rows in radians (set_param changes only frm_ctrl's, at run time).
-    # With the force loop the mixer stacks two hand sequences (12 rows, the
-    # primary ones) before the joint rows.
-    layout = {} if not force else dict(
-        rows=19, primary_rows=12, row_scale=np.r_[
-            default_row_scale(6, k_pr), default_row_scale(13, k_pr)])
+def _make_jinv(params, k_pr, mixer) -> JacobianInverse:
+    # jinv's rows are the mixer's (with the force loop two hand sequences
+    # before the joint rows, the hand's the primary ones). One number for a
+    # radian's length: frm_ctrl's k_pr also scales jinv's rows in radians
+    # (set_param changes only frm_ctrl's, at run time).
+    layout = dict(rows=mixer.rows(), primary_rows=mixer.hand_rows(),
+                  row_scale=mixer.row_scale(k_pr))
     limits = params.joint_limits
     if limits is None:
         return JacobianInverse(priority=params.priority, length_scale=k_pr,
@@ -354,7 +352,7 @@ def _add_mixer_and_jinv(builder, scenario):
                                         force_weight=force_axes))
     with ScenarioField("jinv"):
         jinv = builder.AddSystem(_make_jinv(
-            scenario.jinv, scenario.frm_ctrl.k_pr, force=task is not None))
+            scenario.jinv, scenario.frm_ctrl.k_pr, mixer))
     return mixer, jinv
 
 

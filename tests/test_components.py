@@ -525,6 +525,20 @@ def test_mixer_defaults():
     assert mixer.get_weight(context, "bogus") == []
 
 
+def test_mixer_says_jinv_its_row_layout():
+    # The hand's rows first (mm, then rad), the joint rows in rad: jinv's
+    # rows, primary rows and row scale follow from the mixer's tasks.
+    from pa10drake.rmrc.jacobian_inverse import default_row_scale
+    plain, force = Mixer(), Mixer(force_weight=[0, 0, 1, 0, 0, 0])
+    assert (plain.rows(), plain.hand_rows()) == (13, 6)
+    assert (force.rows(), force.hand_rows()) == (19, 12)
+    np.testing.assert_array_equal(plain.row_scale(150.0),
+                                  default_row_scale(13, 150.0))
+    hand = [1.0] * 3 + [150.0] * 3
+    np.testing.assert_array_equal(force.row_scale(150.0),
+                                  hand + hand + [150.0] * 7)
+
+
 def random_sequences(rng):
     return rng.normal(size=48) * 10, rng.normal(size=56) * 10
 

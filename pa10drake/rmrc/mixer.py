@@ -15,6 +15,9 @@ TASKS = {"cartesian": (6, 1.0), "joint": (NUM_JOINTS, 0.0)}
 # rows under strict priority).
 FORCE_TASKS = {"cartesian": (6, 1.0), "force": (6, 0.0),
                "joint": (NUM_JOINTS, 0.0)}
+# The tasks of the hand: three translation rows (mm), then three rotation
+# rows (rad).
+HAND_TASKS = ("cartesian", "force")
 
 
 class Mixer(LeafSystem):
@@ -66,6 +69,20 @@ class Mixer(LeafSystem):
     def rows(self) -> int:
         """The number of rows of ``out``."""
         return self._rows
+
+    def hand_rows(self) -> int:
+        """How many of ``out``'s rows, the first, are the hand's (jinv's
+        primary rows under strict priority)."""
+        return sum(rows for name, (rows, _) in self._tasks.items()
+                   if name in HAND_TASKS)
+
+    def row_scale(self, length_scale) -> np.ndarray:
+        """Each row of ``out`` in jinv's units: 1 for a hand translation
+        row (mm), ``length_scale`` (mm per rad) for every row in radians."""
+        return np.concatenate([
+            np.r_[np.ones(3), np.full(rows - 3, float(length_scale))]
+            if name in HAND_TASKS else np.full(rows, float(length_scale))
+            for name, (rows, _) in self._tasks.items()])
 
     def _checked_weight(self, name, weight) -> np.ndarray:
         rows = self._tasks[name][0]
