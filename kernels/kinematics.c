@@ -22,8 +22,9 @@
 
 /* frm_ctrl's law: v = e / k_pv, scaled to v_m when faster, e the position
  * error and k_pr times the rotation error of ref against cur; the state is
- * 1 when |e| <= tolerance. params as parameters.h has them (FC_*): k_pv,
- * v_m, k_pr. v stays zero, the state 0, unless both frames are valid. */
+ * 1 when |W e| <= tolerance, W the arrival weights, e in the world's axes or
+ * (arrival_in_tool) the hand's. params as parameters.h has them (FC_*).
+ * v stays zero, the state 0, unless both frames are valid. */
 static double frame_velocity(const double *ref, const double *cur,
                              const double *params, double tolerance,
                              double *v)
@@ -59,7 +60,25 @@ static double frame_velocity(const double *ref, const double *cur,
         v[j] = e[j] * gain;
         v[3 + j] = w[j] * gain;
     }
-    return norm <= tolerance ? 1.0 : 0.0;
+    double e_arrival[6];
+    if (params[FC_ARRIVAL_IN_TOOL] != 0.0) {
+        /* R_WTᵀ e, the translation and the rotation part alike */
+        for (int r = 0; r < 3; ++r) {
+            e_arrival[r] = e_arrival[3 + r] = 0.0;
+            for (int k = 0; k < 3; ++k) {
+                e_arrival[r] += cur[3 * k + r] * e[k];
+                e_arrival[3 + r] += cur[3 * k + r] * e[3 + k];
+            }
+        }
+    } else {
+        memcpy(e_arrival, e, sizeof e_arrival);
+    }
+    double arrival = 0.0;
+    for (int j = 0; j < 6; ++j) {
+        double weighted = params[FC_ARRIVAL_WEIGHTS + j] * e_arrival[j];
+        arrival += weighted * weighted;
+    }
+    return sqrt(arrival) <= tolerance ? 1.0 : 0.0;
 }
 
 /* frame_control(ref, cur, params, tolerance, vel_out) -> state

@@ -8,7 +8,9 @@
 #define FC_K_PV 0 /* > 0, s */
 #define FC_V_M 1 /* > 0, mm/s */
 #define FC_K_PR 2 /* > 0, mm */
-#define FC_PARAMS 3
+#define FC_ARRIVAL_WEIGHTS 3 /* >= 0 (6 values) */
+#define FC_ARRIVAL_IN_TOOL 9 /* 0 world axes, 1 the hand's */
+#define FC_PARAMS 10
 
 /* ft_cond's parameters. */
 #define FT_MASS_KG 0 /* >= 0, kg */

@@ -336,9 +336,9 @@ def _force_sensor(scenario):
     return sensor
 
 
-def _add_mixer_and_jinv(builder, scenario):
-    """The mixer (the force loop's axes taken from the trajectory's rows)
-    and jinv (its row layout for the hand sequences the mixer stacks)."""
+def _cartesian_weights(scenario):
+    """The mixer's weights of the trajectory's rows (the force loop's axes
+    taken from them) and of the force loop's rows (None without it)."""
     task = scenario.force_task
     force_axes = None if task is None else ForceAxes(task)
     with ScenarioField("mixer"):
@@ -347,6 +347,33 @@ def _add_mixer_and_jinv(builder, scenario):
         if force_axes is not None and values.size in (1, 6):
             # The axes the force loop drives leave the trajectory.
             cartesian = values * (1.0 - force_axes)
+    return cartesian, force_axes
+
+
+def _arrival(scenario) -> dict:
+    """frm_ctrl's arrival weights and their frame: its rows' weights in the
+    mixer, relative to the largest (all 1 where the trajectory has every
+    axis alike, as without a force task)."""
+    cartesian, _ = _cartesian_weights(scenario)
+    weights = np.asarray(cartesian, dtype=float).reshape(-1)
+    if weights.size not in (1, 6) or not np.all(np.isfinite(weights)) or \
+            np.any(weights < 0):
+        return {}  # the mixer refuses them, naming its field
+    weights = np.broadcast_to(weights, (6,)).copy()
+    if weights.max() > 0:
+        weights /= weights.max()
+    frame = "world" if scenario.force_task is None \
+        else scenario.force_task.frame
+    if frame not in ("world", "tool"):
+        return {}  # force_ctrl refuses it, naming its field
+    return dict(arrival_weights=weights, arrival_frame=frame)
+
+
+def _add_mixer_and_jinv(builder, scenario):
+    """The mixer (the force loop's axes taken from the trajectory's rows)
+    and jinv (its row layout for the hand sequences the mixer stacks)."""
+    cartesian, force_axes = _cartesian_weights(scenario)
+    with ScenarioField("mixer"):
         mixer = builder.AddSystem(Mixer(cartesian_weight=cartesian,
                                         joint_weight=scenario.mixer.joint,
                                         force_weight=force_axes))
@@ -397,7 +424,7 @@ def AddRmrc(builder: DiagramBuilder, scenario: Scenario, *, meshcat=None,
         frm_ctrl = add(FrameController(
             k_pv=scenario.frm_ctrl.k_pv, v_m=scenario.frm_ctrl.v_m,
             k_pr=scenario.frm_ctrl.k_pr,
-            tolerance=scenario.frm_ctrl.tolerance))
+            tolerance=scenario.frm_ctrl.tolerance, **_arrival(scenario)))
     coord_trans = add(CoordinateTransform(trans=X_WB))
     pa10fk = add(ForwardKinematics(model.plant, tool=X_FT))
     tr_jacob = add(JacobianTransform(trans=X_WB))

@@ -16,6 +16,7 @@ from pa10drake import _kernels
 from pa10drake.pa10 import ACCELERATION_LIMITS, POSITION_LIMITS, \
     VELOCITY_LIMITS, MakePa10Model, stopping_speed
 from pa10drake.systems import CollisionGuard, JacobianInverse
+from pa10drake.rmrc.frame_controller import PARAMETERS as FRAME_CONTROL
 from pa10drake.rmrc.jacobian_inverse import default_row_scale
 
 THRESHOLD, MAX_DAMPING = 20.0, 20.0
@@ -291,8 +292,8 @@ def test_frame_control_rotation_error_matches_drake_angle_axis(angle):
         cur = np.r_[R_cur.reshape(-1), 0.0, 0.0, 0.0]
         vel = np.empty(6)
         # k_pv 1, no saturation: vel[3:] is the rotation error log itself.
-        _kernels.frame_control(ref, cur, np.array([1.0, 1e9, 200.0]), 1.0,
-                               vel)
+        _kernels.frame_control(ref, cur, FRAME_CONTROL.vector(
+            k_pv=1.0, v_m=1e9, k_pr=200.0), 1.0, vel)
         np.testing.assert_allclose(vel[3:], drake_log(R_ref @ R_cur.T),
                                    atol=1e-9)
         np.testing.assert_allclose(vel[3:], angle * axis, atol=1e-8)
@@ -305,7 +306,8 @@ def test_frame_control_exact_half_turn_is_a_half_turn_about_the_axis():
         vel = np.empty(6)
         _kernels.frame_control(np.r_[R.reshape(-1), 0, 0, 0],
                                np.r_[np.eye(3).reshape(-1), 0, 0, 0],
-                               np.array([1.0, 1e9, 200.0]), 1.0, vel)
+                               FRAME_CONTROL.vector(k_pv=1.0, v_m=1e9,
+                                                    k_pr=200.0), 1.0, vel)
         assert np.linalg.norm(vel[3:]) == pytest.approx(np.pi)
         assert abs(vel[3:] @ axis) == pytest.approx(np.pi)  # ±axis
 

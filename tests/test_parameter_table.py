@@ -39,8 +39,10 @@ def test_the_systems_defaults_are_the_tables():
     context = frm_ctrl.CreateDefaultContext()
     table = Tables()[0]
     assert frm_ctrl.get_param(context) == tuple(
-        table.default(p.name) for p in table.parameters) == (1.0, 200.0,
-                                                             200.0)
+        table.default(name) for name in ("k_pv", "v_m", "k_pr")) == (
+            1.0, 200.0, 200.0)
+    np.testing.assert_array_equal(frm_ctrl.get_arrival_weights(context),
+                                  table.default("arrival_weights"))
     for system, table, renamed in (
             (WrenchConditioner(), Tables()[1], {"com": "com_mm"}),
             (AdmittanceController(), Tables()[2], {})):

@@ -16,7 +16,12 @@ PARAMETERS = ParameterTable("frm_ctrl", "FC", [
     Parameter("k_pv", "s", 1.0, "> 0"),
     Parameter("v_m", "mm/s", 200.0, "> 0"),  # the hand speed limit
     Parameter("k_pr", "mm", 200.0, "> 0"),  # converts an angle to a length
+    # each axis' share of the error that judges arrival (state)
+    Parameter("arrival_weights", "", (1.0,) * 6, ">= 0", size=6),
+    Parameter("arrival_in_tool", "", 0.0, "0 world axes, 1 the hand's"),
 ])
+_GAINS = ("k_pv", "v_m", "k_pr")
+_FRAMES = ("world", "tool")
 DEFAULT_TOLERANCE = 1.0  # mm, combined error below which state is 1
 
 
@@ -49,7 +54,10 @@ class FrameController(LeafSystem):
     scaled down to |v| = v_m when faster, ``vel`` = [v_p (mm/s); v_r / k_pr
     (rad/s)], expressed in the frame both inputs are given in. Unsaturated,
     the error decays as exp(−t / k_pv). ``state`` is 1 when |e| ≤ tolerance,
-    else 0.
+    else 0. With ``arrival_weights`` (6, ≥ 0; in the world's axes, or
+    the hand's with ``arrival_frame="tool"``) arrival is |W e| ≤ tolerance
+    instead: the axes another task drives (the force loop's, weight 0) do
+    not hold up a waypoint; with every weight 1 (the default) it is |e|.
 
     A frame on either input that is not finite or whose rotation is not
     orthonormal gives zero ``vel`` and ``state`` 0: nothing moves on garbage.
@@ -62,10 +70,19 @@ class FrameController(LeafSystem):
     def __init__(self, *, k_pv=PARAMETERS.default("k_pv"),
                  v_m=PARAMETERS.default("v_m"),
                  k_pr=PARAMETERS.default("k_pr"),
-                 tolerance=DEFAULT_TOLERANCE):
+                 tolerance=DEFAULT_TOLERANCE,
+                 arrival_weights=PARAMETERS.default("arrival_weights"),
+                 arrival_frame="world"):
         super().__init__()
         self.set_name("frm_ctrl")
         defaults = self._checked(k_pv=k_pv, v_m=v_m, k_pr=k_pr)
+        defaults[PARAMETERS.index("arrival_weights")] = \
+            self._checked_weights(arrival_weights)
+        if arrival_frame not in _FRAMES:
+            raise ValueError(f"frm_ctrl: arrival_frame must be 'world' or "
+                             f"'tool', got {arrival_frame!r}")
+        defaults[PARAMETERS.index("arrival_in_tool")] = _FRAMES.index(
+            arrival_frame)
         self._tolerance = _check_positive("tolerance", tolerance)
         self._param_index = self.DeclareNumericParameter(BasicVector(defaults))
         self._ref_frm = self.DeclareVectorInputPort("ref_frm", 12)
@@ -91,20 +108,45 @@ class FrameController(LeafSystem):
         """Sets the time constant k_pv (s), the speed limit v_m (mm/s) and the
         angle-to-length ratio k_pr (mm) in ``context``. Each must be finite
         and positive; otherwise ValueError, and the old values stay."""
-        values = self._checked(k_pv=k_pv, v_m=v_m, k_pr=k_pr)
-        context.get_mutable_numeric_parameter(
-            self._param_index).SetFromVector(values)
+        parameter = context.get_mutable_numeric_parameter(self._param_index)
+        values = parameter.CopyToVector()
+        gains = self._checked(k_pv=k_pv, v_m=v_m, k_pr=k_pr)
+        for name in _GAINS:
+            values[PARAMETERS.index(name)] = gains[PARAMETERS.index(name)]
+        parameter.SetFromVector(values)
 
     def get_param(self, context):
         """(k_pv, v_m, k_pr) in ``context``."""
         values = PARAMETERS.read(context.get_numeric_parameter(
             self._param_index).get_value())
-        return tuple(float(values[p.name]) for p in PARAMETERS.parameters)
+        return tuple(float(values[name]) for name in _GAINS)
+
+    def get_arrival_weights(self, context) -> np.ndarray:
+        """The arrival weights in ``context``."""
+        return PARAMETERS.read(context.get_numeric_parameter(
+            self._param_index).get_value())["arrival_weights"].copy()
+
+    def set_arrival_weights(self, context, weights):
+        """Sets the 6 arrival weights (≥ 0) in ``context``; ValueError, and
+        the old ones stay, otherwise."""
+        weights = self._checked_weights(weights)
+        parameter = context.get_mutable_numeric_parameter(self._param_index)
+        parameter.get_mutable_value()[PARAMETERS.index("arrival_weights")] = \
+            weights
 
     @staticmethod
     def _checked(**values):
         return PARAMETERS.vector(**{name: _check_positive(name, value)
                                     for name, value in values.items()})
+
+    @staticmethod
+    def _checked_weights(weights):
+        weights = np.asarray(weights, dtype=float).reshape(-1)
+        if weights.shape != (6,) or not np.all(np.isfinite(weights)) or \
+                np.any(weights < 0):
+            raise ValueError(f"frm_ctrl: arrival_weights must be 6 finite "
+                             f"numbers >= 0, got {weights}")
+        return weights
 
     def _control(self, context, vel):
         """Writes the hand velocity into ``vel`` (or nothing when None);
