@@ -245,6 +245,8 @@ def _execute(args, scenario, *, command) -> int:
 
     start = time.monotonic()
     with _StopRequest() as stop:
+        print(f"{command}: running {scenario.duration:g} s; Ctrl-C ends the "
+              f"run, keeping its log", file=sys.stderr, flush=True)
         _run(simulator, scenario, move, move_context, events,
              drop_lag=_teleoperated(scenario) and not hardware, stop=stop)
         if isinstance(scenario.force_task, PressAndSlide):

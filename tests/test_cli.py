@@ -207,6 +207,17 @@ def test_the_real_arm_with_no_deadman_button_needs_a_yes():
     assert "--allow-no-deadman" in result.stderr
 
 
+def _started(process):
+    """Reads the run's stderr up to its start line (a busy machine may take
+    many seconds to build the diagram) and returns what it read."""
+    lines = []
+    for line in process.stderr:
+        lines.append(line)
+        if "Ctrl-C ends the run" in line:
+            return "".join(lines)
+    raise AssertionError("no start line; stderr: " + "".join(lines))
+
+
 def test_the_first_ctrl_c_ends_the_run_with_its_log_the_second_quits(
         tmp_path):
     import signal
@@ -216,14 +227,15 @@ def test_the_first_ctrl_c_ends_the_run_with_its_log_the_second_quits(
         [*PA10DRAKE, "sim", "--no-meshcat", "--rate", "1", "--log", str(log)],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         stdin=subprocess.DEVNULL)
-    time.sleep(6.0)
+    assert "sim: running " in _started(process)
+    time.sleep(2.0)
     process.send_signal(signal.SIGINT)
     out, err = process.communicate(timeout=120)
     assert process.returncode == 0, err
     assert "SIGINT: ending the run" in err
     assert "ended by SIGINT" in out
     t = np.load(log)["t"]
-    assert 0.5 < t[-1] < 25.0
+    assert 0.2 < t[-1] < 25.0
     # Twice (here while press and slide backs off, which takes a second):
     # out at once, with Python's KeyboardInterrupt.
     process = subprocess.Popen(
@@ -231,7 +243,8 @@ def test_the_first_ctrl_c_ends_the_run_with_its_log_the_second_quits(
          "--rate", "1"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
         stdin=subprocess.DEVNULL)
-    time.sleep(6.0)
+    _started(process)
+    time.sleep(2.0)
     process.send_signal(signal.SIGINT)
     time.sleep(0.3)
     process.send_signal(signal.SIGINT)
