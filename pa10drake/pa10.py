@@ -34,6 +34,12 @@ VELOCITY_LIMITS = np.array([1.0, 1.0, 1.0, 2.0, 2 * np.pi, 2 * np.pi, 2 * np.pi]
 # data). The driver and the simulator's dynamic mode both use them.
 ACCELERATION_LIMITS = np.array([5.0, 5.0, 8.0, 8.0, 20.0, 20.0, 20.0])
 
+# The velocity servo's tracking time constant (s): each joint's speed
+# follows its command to first order with it. Our choice, a stiff velocity
+# loop of about 10 Hz bandwidth; one number for the driver's emulated arm
+# and the dynamic arm's servo, so that the two lag alike.
+VELOCITY_TRACKING_TIME_CONSTANT = 0.015
+
 # Vendor link lengths (mm).
 SHOULDER_HEIGHT_MM = 317.0
 UPPER_ARM_MM = 450.0

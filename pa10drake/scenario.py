@@ -102,8 +102,9 @@ class KinematicArm:
 
 @dataclasses.dataclass
 class DynamicArm:
-    """vel_7dof, dynamic: a discrete MultibodyPlant servoed to the
-    command (tracking lag, gravity sag), in contact with what it touches.
+    """vel_7dof, dynamic: a discrete MultibodyPlant servoed as the PA10's
+    velocity servo (the emulated driver's first-order lag; held still under
+    gravity, a push taken back), in contact with what it touches.
     With Meshcat on Drake 1.56 or later, ctrl-drag on a body in the page
     pulls it: Drake's mouse spring, a force of the body's mass times
     ``mouse_stiffness`` (1/s²; 0: off) times the drag (drag the tool, and

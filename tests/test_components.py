@@ -1179,19 +1179,14 @@ def test_arm_dynamic_follows_the_integrated_command():
     np.testing.assert_allclose(th[-1] - q0, 0.5 * vel, atol=np.deg2rad(3.0))
 
 
-def test_arm_dynamic_sags_under_gravity_at_rest():
+def test_arm_dynamic_holds_still_under_gravity():
+    # The servo's feed-forward carries gravity and its integral action takes
+    # back what is left (tests/test_servo.py: pushes, steps, paths).
     q0 = np.deg2rad([0, 45, 0, 45, 0, 0, 0])
     arm = ArmSimulator(mode="dynamic", initial_positions=q0)
     context = arm.CreateDefaultContext()
     th = run_arm(arm, context, np.zeros(7), 300, every=50)
-    sag = th[-1] - q0
-    # The arm leans towards +x; gravity pulls S2 and E1 further (positive),
-    # by a small amount, and it has settled.
-    assert sag[1] > 1e-5 and sag[3] > 1e-5
-    assert np.all(np.abs(sag) < np.deg2rad(2.0))
-    np.testing.assert_allclose(th[-1], th[-2], atol=1e-4)
-    # Roll joints carry no gravity load here.
-    np.testing.assert_allclose(sag[[0, 2, 4, 6]], 0.0, atol=1e-6)
+    np.testing.assert_allclose(th, np.tile(q0, (len(th), 1)), atol=1e-6)
 
 
 def test_arm_dynamic_never_passes_a_limit_or_a_speed_limit():

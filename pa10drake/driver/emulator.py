@@ -7,11 +7,7 @@ import numpy as np
 from pa10drake.driver.backend import BackendFault, JointReading, Pa10Backend
 from pa10drake.pa10 import (
     JOINT_NAMES, NUM_JOINTS, POSITION_LIMITS, VELOCITY_LIMITS,
-    CheckedJointAngles)
-
-# The servo's velocity tracking time constant (s): our choice, a stiff
-# velocity loop of about 10 Hz bandwidth.
-DEFAULT_TIME_CONSTANT = 0.015
+    VELOCITY_TRACKING_TIME_CONSTANT, CheckedJointAngles)
 # Float slack on the speed check, so that a command scaled exactly to the
 # limit is not an overspeed.
 _SPEED_TOLERANCE = 1e-9
@@ -40,13 +36,14 @@ class EmulatedPa10(Pa10Backend):
             limits; default all zero.
         clock: the time source (s), ``time.monotonic`` by default; tests
             inject their own.
-        time_constant: τ (s).
+        time_constant: τ (s), default the PA10 model's
+            VELOCITY_TRACKING_TIME_CONSTANT (the dynamic arm's too).
         position_limits, velocity_limits: the limits the emulated controller
             enforces (default the PA10's, pa10drake.pa10).
     """
 
     def __init__(self, initial_positions=None, *, clock=time.monotonic,
-                 time_constant=DEFAULT_TIME_CONSTANT,
+                 time_constant=VELOCITY_TRACKING_TIME_CONSTANT,
                  position_limits=POSITION_LIMITS,
                  velocity_limits=VELOCITY_LIMITS):
         self._clock = clock

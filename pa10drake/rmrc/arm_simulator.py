@@ -5,6 +5,7 @@ import numpy as np
 from pydrake.lcm import DrakeLcm
 from pydrake.multibody.plant import ExternallyAppliedSpatialForceMultiplexer
 from pydrake.multibody.tree import PdControllerGains
+from pydrake.systems.controllers import InverseDynamics
 from pydrake.systems.framework import Diagram, DiagramBuilder
 from pydrake.systems.primitives import Demultiplexer
 from pydrake.visualization import ApplyVisualizationConfig, VisualizationConfig
@@ -13,11 +14,12 @@ from pa10drake.pa10 import (
     ACCELERATION_LIMITS, JOINT_NAMES, NUM_JOINTS, POSITION_LIMITS,
     VELOCITY_LIMITS, MakePa10Model)
 from pa10drake.rmrc.joint_integrator import JointIntegrator
+from pa10drake.rmrc.velocity_servo import VelocityServo
 
 MODES = ("kinematic", "dynamic")
 
-# Dynamic mode: the servo's bandwidth (rad/s; critically damped per joint)
-# and the command shaping that keeps the lagging arm inside the limits.
+# Dynamic mode: the servo's PD bandwidth (rad/s; critically damped per
+# joint) and the command shaping that keeps the arm inside the limits.
 SERVO_BANDWIDTH = 2 * np.pi * 8.0
 DYNAMIC_SPEED_MARGIN = 0.9
 DYNAMIC_POSITION_MARGIN = np.deg2rad(0.5)
@@ -67,9 +69,12 @@ class ArmSimulator(Diagram):
       velocities every ``time_step``, each clipped to the PA10's speed limit
       and the angle clamped to its software limit.
     * ``mode="dynamic"``: a discrete MultibodyPlant of the PA10 (the model's
-      masses, gravity, reflected motor inertia, effort limits) whose joints
-      are servoed by Drake's PD-controlled actuators to the integrated
-      command. Tracking lag and gravity sag are real. The command is shaped
+      masses, gravity, reflected motor inertia, effort limits) servoed as
+      the PA10's velocity servo: the command followed to first order with
+      the emulated driver's time constant (VelocityServo), inverse dynamics
+      of that as feed-forward, Drake's PD-controlled actuators with
+      integral action holding the joints to it (docs/model.md). It holds
+      still under gravity and takes back a push. The command is shaped
       so the lagging arm stays within the limits: speed at 90% of the limit,
       acceleration-limited, braking before a software limit that is moved
       0.5° inward.
@@ -103,13 +108,12 @@ class ArmSimulator(Diagram):
                 velocity_limits=DYNAMIC_SPEED_MARGIN * VELOCITY_LIMITS,
                 acceleration_limits=ACCELERATION_LIMITS))
             builder.ExportInput(integrator.GetInputPort("vel"), "vel")
-            plant = builder.AddSystem(_servoed_plant(
-                plant, time_step, integrator.checked_positions(
-                    np.zeros(NUM_JOINTS) if initial_positions is None
-                    else initial_positions)))
-            builder.Connect(integrator.GetOutputPort("state"),
-                            plant.get_desired_state_input_port(
-                                plant.GetModelInstanceByName("pa10")))
+            q0 = integrator.checked_positions(
+                np.zeros(NUM_JOINTS) if initial_positions is None
+                else initial_positions)
+            plant = builder.AddSystem(_servoed_plant(plant, time_step, q0))
+            self._servo = _add_servo(builder, plant, integrator, q0,
+                                     time_step)
             split = builder.AddNamedSystem(
                 "measured", Demultiplexer([NUM_JOINTS, NUM_JOINTS]))
             builder.Connect(plant.get_state_output_port(),
@@ -152,6 +156,8 @@ class ArmSimulator(Diagram):
         self._integrator.set_positions(
             self.GetMutableSubsystemContext(self._integrator, context), q)
         if self._plant is not None:
+            self._servo.set_positions(
+                self.GetMutableSubsystemContext(self._servo, context), q)
             plant_context = self.GetMutableSubsystemContext(self._plant,
                                                             context)
             self._plant.SetPositions(plant_context, np.asarray(q, float))
@@ -194,6 +200,41 @@ def _add_mouse_spring(builder, plant, scene_graph, meshcat, stiffness,
     builder.Connect(both.get_output_port(),
                     plant.get_applied_spatial_force_input_port())
     return both.get_input_port(1)
+
+
+def _add_servo(builder, plant, integrator, q0, time_step):
+    """The PA10's velocity servo on ``plant``: the joints' PD held to
+    the VelocityServo's reference (the integrator's command followed to
+    first order, with integral action), inverse dynamics of the reference's
+    acceleration (gravity included) as the feed-forward. Returns the
+    VelocityServo."""
+    actuators = [plant.GetJointActuatorByName(f"{name}_motor")
+                 for name in JOINT_NAMES]
+    stiffness = np.array([actuator.get_controller_gains().p
+                          for actuator in actuators])
+    effort = np.array([actuator.effort_limit() for actuator in actuators])
+    servo = builder.AddSystem(VelocityServo(
+        initial_positions=q0, integral_limits=effort / stiffness,
+        period=time_step))
+    builder.Connect(integrator.GetOutputPort("state"),
+                    servo.GetInputPort("command"))
+    builder.Connect(plant.get_state_output_port(),
+                    servo.GetInputPort("measured_state"))
+    builder.Connect(servo.GetOutputPort("desired_state"),
+                    plant.get_desired_state_input_port(
+                        plant.GetModelInstanceByName("pa10")))
+    feed_forward = builder.AddNamedSystem(
+        "feed_forward", InverseDynamics(
+            plant, InverseDynamics.InverseDynamicsMode.kInverseDynamics))
+    builder.Connect(plant.get_state_output_port(),
+                    feed_forward.get_input_port_estimated_state())
+    builder.Connect(servo.GetOutputPort("desired_acceleration"),
+                    feed_forward.get_input_port_desired_acceleration())
+    # The PA10's actuation matrix is the identity: the generalized forces
+    # are the motors' torques.
+    builder.Connect(feed_forward.get_output_port_generalized_force(),
+                    plant.get_actuation_input_port())
+    return servo
 
 
 def _servoed_plant(plant, time_step, q0):
