@@ -411,6 +411,12 @@ def _diagram(args) -> int:
     return 0
 
 
+def _where(args) -> int:
+    from pa10drake.initial_pose import WhereReport
+    print(WhereReport(_load_scenario(args)))
+    return 0
+
+
 def _add_scenario_arguments(command, *, default_scenario):
     command.add_argument("scenario", nargs="?", default=None,
                          help=f"scenario YAML (default: {default_scenario})")
@@ -501,6 +507,17 @@ def _parser() -> argparse.ArgumentParser:
     diagram.add_argument("--depth", type=int, default=1,
                          help="levels of nested diagrams to open (default 1)")
     diagram.set_defaults(run=_diagram, duration=None)
+
+    where = commands.add_parser(
+        "where", help="print where the scenario starts: the tool's pose, "
+                      "every checked pair's clearance",
+        description="Print the scenario's start: its joint angles (solved "
+                    "from initial_hand_pose if it has one), the tool frame "
+                    "in the world, the clearance of every pair the "
+                    "collision guard checks, nearest first, and how far "
+                    "the tool point is from each obstacle it may touch.")
+    _add_scenario_arguments(where, default_scenario="the default tour")
+    where.set_defaults(run=_where, duration=None)
 
     info = commands.add_parser(
         "info", help="print the PA10 model summary: joints, limits, flange "

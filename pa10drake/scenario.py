@@ -37,6 +37,8 @@ def ScenarioField(name):
         yield
     except ValueError as e:
         message = str(e)  # constructors' messages start with their name
+        if message.startswith("scenario: "):  # a field already named
+            raise
         if not message.startswith(name.split(".")[0]):
             message = f"{name}: {message}"
         raise ValueError(f"scenario: {message}") from None
@@ -403,6 +405,10 @@ class Scenario:
     simulator_config: SimulatorConfig = field(default_factory=SimulatorConfig)
     initial_joint_angles_deg: list[float] = field(
         default_factory=lambda: [0.0, 30.0, 0.0, 90.0, 0.0, 60.0, 0.0])
+    # The start as the tool frame's pose (world frame) instead: the angles
+    # nearest initial_joint_angles_deg that put it there, solved with
+    # Drake's InverseKinematics (pa10drake.initial_pose).
+    initial_hand_pose: Pose | None = None
     base_in_world: Pose = field(default_factory=lambda: Pose(
         xyz_mm=[400.0, 200.0, 100.0], rpy_deg=[0.0, 0.0, 30.0]))
     # The specification's tool: 150 mm along flange z, Ry(pi) Rz(pi/4),
@@ -431,7 +437,20 @@ class Scenario:
     meshcat: bool = True
 
     def initial_positions(self) -> np.ndarray:
-        return np.deg2rad(self.initial_joint_angles_deg)
+        """The start's joint angles (rad): initial_joint_angles_deg, or
+        with initial_hand_pose the angles solved for it (once per set of
+        the fields it depends on)."""
+        if self.initial_hand_pose is None:
+            return np.deg2rad(self.initial_joint_angles_deg)
+        from pa10drake.initial_pose import SolveInitialJointAngles
+        key = repr((self.initial_hand_pose, self.initial_joint_angles_deg,
+                    self.base_in_world, self.tool, self.obstacles,
+                    self.collision))
+        solved = getattr(self, "_solved_start", None)
+        if solved is None or solved[0] != key:
+            solved = (key, SolveInitialJointAngles(self))
+            self._solved_start = solved
+        return solved[1].copy()
 
 
 def LoadScenario(filename=None, *, data=None, text=None,
