@@ -35,6 +35,8 @@
 #define AD_APPROACH_SIGN 29 /* +1 or -1 */
 #define AD_APPROACH_SPEED 30 /* >= 0, mm/s */
 #define AD_CONTACT_N 31 /* >= 0, N */
-#define AD_PARAMS 32
+#define AD_INTEGRAL_GAIN 32 /* >= 0, 1/s (6 values) */
+#define AD_TOOL_MASS 38 /* >= 0, kg */
+#define AD_PARAMS 39
 
 #endif

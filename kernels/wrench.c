@@ -145,8 +145,9 @@ PyObject *wrench_step(PyObject *self, PyObject *const *args,
 
 /* force_ctrl's layouts (admittance_controller.py): params as parameters.h
  * has them (AD_*); memory = v (6, m/s and rad/s, control frame), anchor
- * (12), anchored. */
-#define AD_MEMORY 19
+ * (12), anchored, the integral of the force error (6, N·s, N·m·s). */
+#define AD_MEMORY 25
+#define AD_INTEGRAL 19
 
 /* The sensor's wrench (6, about the flange origin, frame S) about the tool
  * point, in the control frame (R_CS = R_TS in the tool frame, R_WT R_TS in
@@ -174,15 +175,17 @@ static void control_wrench(const double *wrench_S, const double *frame,
     }
 }
 
-/* v (3) scaled down to |v| <= limit. */
-static void cap_norm(double *v, double limit)
+/* v (3) scaled down to |v| <= limit; 1 if it was. */
+static int cap_norm(double *v, double limit)
 {
     double norm = sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2]);
     if (norm > limit) {
         for (int j = 0; j < 3; ++j) {
             v[j] *= limit / norm;
         }
+        return 1;
     }
+    return 0;
 }
 
 /* The displacement (6: m, and the rotation vector) of the hand frame from
@@ -215,16 +218,22 @@ static void displacement(const double *frame, const double *anchor,
  * caps. */
 static void admittance_velocity(const double *p, const double *F,
                                 const double *x, double dt, double t,
-                                double *v, double *contact_time)
+                                double *v, double *contact_time,
+                                double *integral)
 {
-    double v_new[6];
+    double v_new[6], error[6];
+    int axis = (int)p[AD_APPROACH_AXIS];
+    /* Out of contact the integral holds. */
+    int in_contact = axis < 0 || !isnan(*contact_time);
     for (int j = 0; j < 6; ++j) {
-        double M = p[AD_MASS + j], D = p[AD_DAMPING + j],
-               K = p[AD_STIFFNESS + j];
-        double steady = (F[j] - p[AD_WRENCH_REF + j] - K * x[j]) / D;
+        /* The sensor feels the tool's inertia as part of the push: with
+         * tool_mass, that much is taken off the linear axes' mass. */
+        double M = p[AD_MASS + j] - (j < 3 ? p[AD_TOOL_MASS] : 0.0),
+               D = p[AD_DAMPING + j], K = p[AD_STIFFNESS + j];
+        error[j] = F[j] - p[AD_WRENCH_REF + j] - K * x[j];
+        double steady = (error[j] + p[AD_INTEGRAL_GAIN + j] * integral[j]) / D;
         v_new[j] = steady + (v[j] - steady) * exp(-dt * D / M);
     }
-    int axis = (int)p[AD_APPROACH_AXIS];
     if (axis >= 0 && isnan(*contact_time)) {
         double sign = p[AD_APPROACH_SIGN];
         /* The surface pushes back against the pressing direction. */
@@ -239,13 +248,21 @@ static void admittance_velocity(const double *p, const double *F,
         for (int j = 0; j < 3; ++j) {
             change[j] = v_new[3 * block + j] - v[3 * block + j];
         }
-        cap_norm(change, (block ? p[AD_MAX_ANGULAR_ACCELERATION]
-                                : p[AD_MAX_ACCELERATION_MM_S2] / 1000.0) * dt);
+        int capped = cap_norm(
+            change, (block ? p[AD_MAX_ANGULAR_ACCELERATION]
+                           : p[AD_MAX_ACCELERATION_MM_S2] / 1000.0) * dt);
         for (int j = 0; j < 3; ++j) {
             v[3 * block + j] += change[j];
         }
-        cap_norm(v + 3 * block, block ? p[AD_MAX_ANGULAR_SPEED]
-                                      : p[AD_MAX_SPEED_MM_S] / 1000.0);
+        capped |= cap_norm(v + 3 * block, block ? p[AD_MAX_ANGULAR_SPEED]
+                                                : p[AD_MAX_SPEED_MM_S] / 1000.0);
+        /* Anti-windup: the integral holds at the caps (and out of
+         * contact). */
+        for (int j = 3 * block; j < 3 * block + 3; ++j) {
+            if (in_contact && !capped && p[AD_INTEGRAL_GAIN + j] > 0.0) {
+                integral[j] += error[j] * dt;
+            }
+        }
     }
 }
 
@@ -295,7 +312,8 @@ PyObject *admittance_step(PyObject *self, PyObject *const *args,
         double F[6], x[6];
         displacement(frame, anchor, R_WC, x);
         control_wrench(wrench, frame, R_TS, p_ST, tool_frame, F);
-        admittance_velocity(p, F, x, dt, t, v, contact_time);
+        admittance_velocity(p, F, x, dt, t, v, contact_time,
+                            memory + AD_INTEGRAL);
     }
     for (int r = 0; r < 3; ++r) {
         vel[r] = vel[3 + r] = 0.0;

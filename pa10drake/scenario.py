@@ -329,6 +329,9 @@ class HandGuiding:
     max_angular_speed: float = 1.0
     max_acceleration_mm_s2: float = 2000.0
     max_angular_acceleration: float = 10.0
+    # The tool's mass (tool: mass_kg) taken off the virtual mass: the
+    # sensor feels the tool's inertia as part of the push.
+    compensate_tool_inertia: bool = False
 
 
 @dataclasses.dataclass
@@ -345,7 +348,11 @@ class PressAndSlide:
     readings are OK; an approach that has gone ``max_approach_mm`` without
     contact stops there; at the end of the run the tool backs off
     ``retract_mm`` against the pressing direction (at the approach speed)
-    before the arm stops."""
+    before the arm stops. ``integral_gain`` (1/s, 0: off) adds the
+    integral of the force error on the pressing axis, which removes a
+    steady error (anti-windup: it holds out of contact, while the loop
+    holds and at the caps); ``compensate_tool_inertia`` takes the tool's
+    mass off the virtual mass."""
     force_n: float = 10.0
     axis: str = "-z"
     frame: str = "world"
@@ -360,6 +367,8 @@ class PressAndSlide:
     max_acceleration_mm_s2: float = 500.0
     max_approach_mm: float = 100.0
     retract_mm: float = 20.0
+    integral_gain: float = 0.0
+    compensate_tool_inertia: bool = False
 
 
 @dataclasses.dataclass

@@ -63,9 +63,11 @@ def AddTaskFrame(builder, name, rows, coord_trans) -> OutputPort:
     return rotation.GetOutputPort("y_jacob")
 
 
-def _admittance(task, X_FT, period) -> AdmittanceController:
-    """force_ctrl for the scenario's force task."""
+def _admittance(task, X_FT, tool_mass, period) -> AdmittanceController:
+    """force_ctrl for the scenario's force task (``tool_mass``, kg: the
+    tool's, taken off the virtual mass with compensate_tool_inertia)."""
     tool = frame_from_transform(X_FT)
+    compensated = tool_mass if task.compensate_tool_inertia else 0.0
     if isinstance(task, PressAndSlide):
         if not (np.isfinite(task.force_n) and task.force_n > 0):
             raise ValueError(f"force_n must be > 0, got {task.force_n}")
@@ -75,13 +77,21 @@ def _admittance(task, X_FT, period) -> AdmittanceController:
         reference[axis] = -sign * task.force_n
         mass = np.full(6, task.mass)
         damping = np.full(6, task.damping)
+        # The integral acts on the pressing axis alone: the others are the
+        # target's, and their force errors (friction) are not the loop's.
+        if not (np.isfinite(task.integral_gain) and task.integral_gain >= 0):
+            raise ValueError(f"integral_gain must be >= 0, got "
+                             f"{task.integral_gain}")
+        integral_gain = np.zeros(6)
+        integral_gain[axis] = task.integral_gain
         return AdmittanceController(
             control_frame=task.frame, tool=tool, mass=mass, damping=damping,
             wrench_ref=reference, max_speed_mm_s=task.max_speed_mm_s,
             max_acceleration_mm_s2=task.max_acceleration_mm_s2,
             approach_axis=task.axis,
             approach_speed=task.approach_speed_mm_s,
-            contact_n=task.contact_n, max_approach_mm=task.max_approach_mm,
+            contact_n=task.contact_n, integral_gain=integral_gain,
+            tool_mass=compensated, max_approach_mm=task.max_approach_mm,
             retract_mm=task.retract_mm, period=period)
     return AdmittanceController(
         control_frame=task.frame, tool=tool, mass=task.mass,
@@ -91,7 +101,7 @@ def _admittance(task, X_FT, period) -> AdmittanceController:
         max_angular_speed=task.max_angular_speed,
         max_acceleration_mm_s2=task.max_acceleration_mm_s2,
         max_angular_acceleration=task.max_angular_acceleration,
-        period=period)
+        tool_mass=compensated, period=period)
 
 
 def AddForceLoop(builder, scenario, sensor, model, arm, coord_trans, pa10fk,
@@ -149,7 +159,8 @@ def AddForceLoop(builder, scenario, sensor, model, arm, coord_trans, pa10fk,
     controller = None
     if task is not None:
         with ScenarioField("force_task"):
-            controller = builder.AddSystem(_admittance(task, X_FT, period))
+            controller = builder.AddSystem(_admittance(task, X_FT, tool_mass,
+                                                       period))
         for name in ("wrench", "status"):
             connect(conditioner.GetOutputPort(name),
                     controller.GetInputPort(name))

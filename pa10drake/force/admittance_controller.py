@@ -37,6 +37,8 @@ PARAMETERS = ParameterTable("force_ctrl", "AD", [
     Parameter("approach_sign", "", 1.0, "+1 or -1"),
     Parameter("approach_speed", "mm/s", 0.0, ">= 0"),
     Parameter("contact_n", "N", 2.0, ">= 0"),
+    Parameter("integral_gain", "1/s", (0.0,) * 6, ">= 0", size=6),
+    Parameter("tool_mass", "kg", 0.0, ">= 0"),
 ])
 _REFERENCE = PARAMETERS.index("wrench_ref")
 _APPROACH_AXIS = PARAMETERS.index("approach_axis")
@@ -61,8 +63,10 @@ _MAX_APPROACH, _RETRACT, _RETRACT_SPEED = range(3)
 _PHASE, _RETRACT_FROM = 0, slice(1, 4)
 # The memory (a discrete state group): the admittance's velocity (6, m/s and
 # rad/s, control frame), the anchor (12, the hand frame where the loop
-# started, world, mm), anchored (1). The contact time and the output
-# velocity are groups of their own, the output ports' (no callback).
+# started, world, mm), anchored (1), the integral of the force error (6,
+# N·s, N·m·s). The contact time and the output velocity are groups of their
+# own, the output ports' (no callback).
+_MEMORY_SIZE = 25
 
 
 def DampingFromRatio(mass, stiffness, damping_ratio) -> np.ndarray:
@@ -132,10 +136,22 @@ class AdmittanceController(LeafSystem):
     ``vel`` is zero (RETRACTED); ENDED at once, ``vel`` zero, if the loop
     never started, there is no pressing axis or ``retract_mm`` is 0.
 
+    Two optional terms, both off (0) by default. ``integral_gain`` (6,
+    1/s): per axis the integral of the force error, F − F_ref − K x over
+    time, times the gain is added to the error, which removes a steady
+    error (a pressing force that friction or a moving surface leaves
+    short); it holds while the loop holds, out of contact (approaching)
+    and while the step's velocity is at a cap (anti-windup). ``tool_mass``
+    (kg): the sensor feels the tool's inertia as part of the push (the
+    admittance's mass is M + m), so that much is taken off the linear axes'
+    masses, which must stay above it (the scenario's
+    ``compensate_tool_inertia``).
+
     Masses (kg, kg·m²), dampings (N·s/m, N·m·s/rad), stiffnesses (N/m,
-    N·m/rad), the reference (N, N·m) and the caps (mm/s, rad/s, mm/s²,
-    rad/s²) are numeric parameters (``set_param``), refused with the field
-    named when bad; ``damping_ratio`` gives D = 2 ζ sqrt(K M) instead.
+    N·m/rad), the reference (N, N·m), the caps (mm/s, rad/s, mm/s²,
+    rad/s²), the integral gains and the tool's mass are numeric parameters
+    (``set_param``), refused with the field named when bad;
+    ``damping_ratio`` gives D = 2 ζ sqrt(K M) instead.
     """
 
     def __init__(self, *, control_frame="tool", tool=IDENTITY_FRAME,
@@ -153,6 +169,8 @@ class AdmittanceController(LeafSystem):
                  approach_axis=None,
                  approach_speed=PARAMETERS.default("approach_speed"),
                  contact_n=PARAMETERS.default("contact_n"),
+                 integral_gain=PARAMETERS.default("integral_gain"),
+                 tool_mass=PARAMETERS.default("tool_mass"),
                  max_approach_mm=100.0, retract_mm=0.0, retract_speed=None,
                  period=1e-3):
         super().__init__()
@@ -187,7 +205,8 @@ class AdmittanceController(LeafSystem):
                           max_acceleration_mm_s2=max_acceleration_mm_s2,
                           max_angular_acceleration=max_angular_acceleration,
                           approach_speed=approach_speed,
-                          contact_n=contact_n)))
+                          contact_n=contact_n, integral_gain=integral_gain,
+                          tool_mass=tool_mass)))
         retract_speed = approach_speed if retract_speed is None \
             else retract_speed
         for name, value in (("max_approach_mm", max_approach_mm),
@@ -202,7 +221,8 @@ class AdmittanceController(LeafSystem):
         self._end_params = self.DeclareNumericParameter(BasicVector(
             [max_approach_mm, retract_mm, retract_speed]))
         self._groups = [self.DeclareDiscreteState(BasicVector(initial))
-                        for initial in (np.zeros(19), [np.nan], np.zeros(6))]
+                        for initial in (np.zeros(_MEMORY_SIZE), [np.nan],
+                                        np.zeros(6))]
         self._phase = self.DeclareDiscreteState(BasicVector(np.zeros(4)))
         self._wrench = self.DeclareVectorInputPort("wrench", 6)
         self._status = self.DeclareVectorInputPort("status", 1)
@@ -225,7 +245,8 @@ class AdmittanceController(LeafSystem):
     def _checked(values, **fields) -> np.ndarray:
         values = np.array(values, dtype=float)
         for name, value in fields.items():
-            if name in ("mass", "damping", "stiffness", "wrench_ref"):
+            if name in ("mass", "damping", "stiffness", "wrench_ref",
+                        "integral_gain"):
                 vector = np.asarray(value, dtype=float).reshape(-1)
                 if name == "wrench_ref":
                     vector = checked_wrench(value, "force_ctrl: wrench_ref")
@@ -242,12 +263,20 @@ class AdmittanceController(LeafSystem):
                     name != "approach_speed":
                 raise ValueError(f"force_ctrl: unknown parameter {name!r}")
             values[PARAMETERS.index(name)] = PARAMETERS.check(name, value)
+        tool_mass = values[PARAMETERS.index("tool_mass")]
+        if tool_mass > 0 and np.any(
+                values[PARAMETERS.index("mass")][:3] <= tool_mass):
+            raise ValueError(
+                f"force_ctrl: the linear masses must be above the tool's "
+                f"mass {tool_mass:g} kg that compensate_tool_inertia takes "
+                f"off them, got {values[PARAMETERS.index('mass')][:3]}")
         return values
 
     def set_param(self, context, **fields):
-        """Sets any of mass, damping, stiffness, wrench_ref (6 each),
-        max_speed_mm_s, max_angular_speed, max_acceleration_mm_s2,
-        max_angular_acceleration, approach_speed, contact_n in ``context``;
+        """Sets any of mass, damping, stiffness, wrench_ref, integral_gain
+        (6 each), max_speed_mm_s, max_angular_speed, max_acceleration_mm_s2,
+        max_angular_acceleration, approach_speed, contact_n, tool_mass in
+        ``context``;
         ValueError naming the field (every value kept) when one is bad."""
         parameter = context.get_mutable_numeric_parameter(self._params)
         parameter.SetFromVector(self._checked(parameter.CopyToVector(),
