@@ -170,7 +170,8 @@ class Workspace:
 def ReachableWorkspace(scenario: Scenario, model: Pa10Model | None = None
                        ) -> Workspace:
     """The scenario's Workspace: the stretched arm's tool point from the
-    shoulder gives the reach; the obstacles under the base the floor."""
+    shoulder gives the reach; the obstacles under the base the floor (the
+    safety distance above it, none above one the tool may touch)."""
     model = model if model is not None else MakeModel(scenario)
     plant = model.plant
     context = plant.CreateDefaultContext()
@@ -184,13 +185,15 @@ def ReachableWorkspace(scenario: Scenario, model: Pa10Model | None = None
     base = np.asarray(scenario.base_in_world.xyz_mm, dtype=float)
     safety = (scenario.collision or CollisionParams()).safety_distance_mm
     floor = shoulder[2] - reach
-    for _, shape, X_WO in ObstacleGeometries(scenario):
+    for obstacle, (_, shape, X_WO) in zip(scenario.obstacles,
+                                          ObstacleGeometries(scenario)):
         half = np.abs(X_WO.rotation().matrix()) @ _half_extents(shape)
         centre = X_WO.translation()
         top = (centre[2] + half[2]) * 1000.0
         under = np.all(np.abs(base[:2] / 1000.0 - centre[:2]) <= half[:2])
         if under and top <= base[2] + 1e-6:
-            floor = max(floor, top + safety)
+            # The tool may touch a touchable one: down to its top.
+            floor = max(floor, top + (0.0 if obstacle.touch else safety))
     return Workspace(shoulder, reach, floor)
 
 

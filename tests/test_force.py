@@ -83,6 +83,8 @@ def test_admittance_step_response_matches_the_mass_damper_spring_model():
     # v = v_ss (1 - exp(-(t - t0 - delay) / tau)): a line in log(v_ss - v).
     rising = (t > 0.55) & (t < 1.3)
     slope, _ = np.polyfit(t[rising], np.log(steady - v[rising]), 1)
+    print(f"10 N, M 20, D 100: loop {steady:.2f} mm/s, hand "
+          f"{hand_speed:.2f} mm/s, time constant {-1.0 / slope:.4f} s")
     assert -1.0 / slope == pytest.approx(0.2, rel=0.05)
 
     # With stiffness 500 N/m (critically damped), the hand settles F/K =
@@ -95,6 +97,7 @@ def test_admittance_step_response_matches_the_mass_damper_spring_model():
     t, x = log["t"], log["frame"][:, 9]
     anchor = x[np.searchsorted(t, 0.3)]  # the loop starts at the tare
     pushed = x[(t > 2.8) & (t < 3.0)].mean() - anchor
+    print(f"K 500: {pushed:.2f} mm, back to {abs(x[-1] - anchor):.2f} mm")
     assert pushed == pytest.approx(20.0, rel=0.02)
     assert abs(x[-1] - anchor) < 0.5
 
@@ -135,6 +138,10 @@ def test_gravity_compensation_of_a_1_kg_tool_through_its_orientations():
         errors.append(log["wrench_raw"][k] - bias - gravity)
         raw.append(log["wrench_raw"][k])
     errors, raw = np.array(errors), np.array(raw)
+    print(f"1 kg tool at rest: compensated within "
+          f"{np.linalg.norm(errors[:, :3], axis=1).max():.3f} N, "
+          f"{np.linalg.norm(errors[:, 3:], axis=1).max():.4f} N·m (raw: "
+          f"{np.ptp(raw[:, :3], axis=0).max():.1f} N range)")
     assert len(errors) > 40
     assert np.linalg.norm(errors[:, :3], axis=1).max() < 0.2
     assert np.linalg.norm(errors[:, 3:], axis=1).max() < 0.02
@@ -179,12 +186,20 @@ def test_press_and_slide_on_the_table_holds_10_n_while_sliding_200_mm():
     t_c = controller.contact_time(controller.GetMyContextFromRoot(context))
     sliding = (times > t_c + 1.0) & (times < t_c + 1.0 + 10.0)
     rms = np.sqrt(np.mean((normal[sliding] - 10.0) ** 2))
+    outside = times[(times > contact) & (np.abs(normal - 10.0) >= 1.0)]
+    within = outside[-1] + 0.01 if outside.size else contact
+    print(f"press and slide: peak {normal.max():.1f} N, within 10 ± 1 N "
+          f"from {within - contact:.2f} s after contact on; sliding RMS {rms:.2f} N,"
+          f" largest {np.abs(normal[sliding] - 10.0).max():.2f} N off, mean "
+          f"{normal[sliding].mean():.2f} N")
     assert rms < 1.0
     t, x = log["t"], log["frame"][:, 9]
     travelled = x[-1] - x[np.searchsorted(t, t_c)]
     assert travelled == pytest.approx(200.0, abs=2.0)
     moving = (t > t_c + 4.0) & (t < t_c + 10.0)
     speed = np.polyfit(t[moving], x[moving], 1)[0]
+    print(f"slid {travelled:.1f} mm at {speed:.2f} mm/s; other pairs "
+          f">= {log['min_distance'].min():.1f} mm")
     assert speed == pytest.approx(20.0, rel=0.05)
     # The tool touches the table; every other pair keeps the safety distance.
     assert log["min_distance"].min() >= 20.0 - 1e-6

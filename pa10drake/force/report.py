@@ -149,10 +149,14 @@ def PrintForceSummary(arrays, scenario):
     if not np.any(touching):
         print("force task: no contact")
         return
+    # Up to the run's duration: press and slide's back-off comes after it.
+    t = arrays["t"]
     first = np.argmax(touching)
-    window = error[first:]
-    print(f"force task: contact at t = {arrays['t'][first]:.3f} s; force "
+    last = max(first + 1, np.searchsorted(t, scenario.duration, "right"))
+    window = error[first:last]
+    end = t[last - 1]
+    print(f"force task: contact at t = {t[first]:.3f} s; force "
           f"error while in contact (measured − reference on the force "
           f"axes): RMS {np.sqrt(np.mean(window ** 2)):.2f}, largest "
           f"{np.abs(window).max():.2f} (N, N·m); the last second RMS "
-          f"{np.sqrt(np.mean(error[arrays['t'] > arrays['t'][-1] - 1] ** 2)):.2f}")
+          f"{np.sqrt(np.mean(error[(t > end - 1) & (t <= end)] ** 2)):.2f}")
