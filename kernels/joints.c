@@ -1,7 +1,8 @@
 /* vel_7dof's joint integrator: one step of the commanded joint speeds,
  * clipped to the speed limits, (with acceleration limits) to what the step
  * may change and to what can still brake before the position limits, then
- * the angles clamped to the limits; a non-finite command is zero.
+ * the angles clamped to the limits; a non-finite command is zero. And its
+ * dynamic arm's velocity servo (servo_step, below).
  *
  * Tested by tests/test_kernels.py::test_integrate_joints_matches_numpy
  * (against a numpy reference, with and without acceleration limits) and
@@ -83,5 +84,66 @@ PyObject *integrate_joints(PyObject *self, PyObject *const *args,
     result = Py_None;
 done:
     release(b, 8);
+    return result;
+}
+
+/* servo_step(command, measured, servo, tau, dt, integral_gain, limits,
+ * desired, acceleration): one step of vel_7dof's velocity servo
+ * (velocity_servo.py), in place. servo = [q_r; v_r; i] (21): the reference
+ * follows u = command[7:] to first order (time constant tau, exactly over
+ * the step, u held), i integrates integral_gain · (q_r − q) (q =
+ * measured[:7]) within ±limits, held for a joint whose error and integral
+ * reach its limit. desired = [q_r + i; v_r] (14) and acceleration =
+ * (u − v_r) / tau (7) are written for the step that follows.
+ *
+ * Tested by tests/test_kernels.py::test_servo_step_matches_numpy and
+ * tests/test_servo.py. */
+PyObject *servo_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    if (check_count(nargs, 9, "servo_step") < 0) {
+        return NULL;
+    }
+    Buffer b[6] = {{{0}}};
+    PyObject *result = NULL;
+    Py_ssize_t n = 0;
+    const double *command = vector(args[0], &b[0], 0, -1, "command", &n);
+    n /= 2;
+    const double *measured = command
+        ? vector(args[1], &b[1], 0, 2 * n, "measured", NULL) : NULL;
+    double *servo = measured ? vector(args[2], &b[2], 1, 3 * n, "servo", NULL)
+                             : NULL;
+    double tau = servo ? PyFloat_AsDouble(args[3]) : 0.0;
+    double dt = servo ? PyFloat_AsDouble(args[4]) : 0.0;
+    double gain = servo ? PyFloat_AsDouble(args[5]) : 0.0;
+    const double *limits = servo && !PyErr_Occurred()
+        ? vector(args[6], &b[3], 0, n, "limits", NULL) : NULL;
+    double *desired = limits ? vector(args[7], &b[4], 1, 2 * n, "desired",
+                                      NULL) : NULL;
+    double *acceleration = desired
+        ? vector(args[8], &b[5], 1, n, "acceleration", NULL) : NULL;
+    if (acceleration == NULL) {
+        goto done;
+    }
+    double decay = exp(-dt / tau);
+    double *q = servo, *v = servo + n, *integral = servo + 2 * n;
+    for (Py_ssize_t j = 0; j < n; ++j) {
+        double u = command[n + j], lag = v[j] - u;
+        double error = q[j] - measured[j];
+        /* Conditional integration: a joint whose PD already asks for the
+         * motor's whole torque holds its integral. */
+        if (fabs(error + integral[j]) < limits[j]) {
+            integral[j] = fmin(fmax(integral[j] + gain * dt * error,
+                                    -limits[j]), limits[j]);
+        }
+        q[j] += dt * u + lag * tau * (1.0 - decay);
+        v[j] = u + lag * decay;
+        desired[j] = q[j] + integral[j];
+        desired[n + j] = v[j];
+        acceleration[j] = (u - v[j]) / tau;
+    }
+    Py_INCREF(Py_None);
+    result = Py_None;
+done:
+    release(b, 6);
     return result;
 }

@@ -22,6 +22,7 @@ KERNEL(tool_kinematics);
 KERNEL(weight_rows);
 /* joints.c */
 KERNEL(integrate_joints);
+KERNEL(servo_step);
 /* jinv.c */
 KERNEL(jinv_solve);
 KERNEL(joint_bounds);

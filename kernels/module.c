@@ -12,7 +12,7 @@
  *   frames.c      12-value frames: compose, rotation log, points
  *   kinematics.c  frame_control, compose_frame, jacobian_rows,
  *                 tool_kinematics, weight_rows
- *   joints.c      integrate_joints
+ *   joints.c      integrate_joints, servo_step
  *   jinv.c        jinv_solve's arguments; solve.c its arithmetic
  *   clearance.c   clearance_rows; distance.c the shapes' signed distances
  *   wrench.c      wrench_step, admittance_step, stop_step, task_frame_rows
@@ -42,6 +42,9 @@ static PyMethodDef methods[] = {
     {"integrate_joints", (PyCFunction)(void (*)(void))integrate_joints,
      METH_FASTCALL, "integrate_joints(q, v_applied, vel, q_max, v_max, a_max, dt, q_next, "
      "v_next)"},
+    {"servo_step", (PyCFunction)(void (*)(void))servo_step, METH_FASTCALL,
+     "servo_step(command, measured, servo, tau, dt, integral_gain, limits, "
+     "desired, acceleration)"},
     {"jinv_solve", (PyCFunction)(void (*)(void))jinv_solve, METH_FASTCALL,
      "jinv_solve(table, row_scale, inverse_limits, inverse_threshold_sq, "
      "max_damping_sq, primary_rows, qdot_out, spectrum_out, th, "

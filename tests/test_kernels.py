@@ -348,6 +348,38 @@ def test_integrate_joints_matches_numpy(accelerated):
         np.testing.assert_allclose(v_next, expected_v, rtol=1e-9, atol=1e-9)
 
 
+def reference_servo_step(command, measured, servo, tau, dt, gain, limits):
+    """servo_step in numpy: the first-order reference, exactly over dt,
+    and the conditional, bounded integral."""
+    q, v, integral = servo[:7], servo[7:14], servo[14:]
+    u = command[7:]
+    error = q - measured[:7]
+    held = np.abs(error + integral) >= limits
+    integral = np.where(held, integral,
+                        np.clip(integral + gain * dt * error, -limits, limits))
+    decay = np.exp(-dt / tau)
+    q = q + dt * u + (v - u) * tau * (1 - decay)
+    v = u + (v - u) * decay
+    return np.r_[q, v, integral], np.r_[q + integral, v], (u - v) / tau
+
+
+def test_servo_step_matches_numpy():
+    rng = np.random.default_rng(11)
+    limits = rng.uniform(1e-3, 1e-2, 7)
+    for _ in range(300):
+        command = np.r_[rng.uniform(-1, 1, 7), rng.uniform(-2, 2, 7)]
+        measured = rng.uniform(-1, 1, 14)
+        servo = np.r_[measured[:7] + rng.normal(0, 5e-3, 7),
+                      rng.uniform(-2, 2, 7), rng.uniform(-1.2, 1.2, 7) * limits]
+        expected = reference_servo_step(command, measured, servo, 0.015,
+                                        1e-3, 10.0, limits)
+        desired, acceleration = np.empty(14), np.empty(7)
+        _kernels.servo_step(command, measured, servo, 0.015, 1e-3, 10.0,
+                            limits, desired, acceleration)
+        for got, want in zip((servo, desired, acceleration), expected):
+            np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
+
+
 # ---------------------------------------------------------------- guard --
 
 def drake_damper_rows(plant, plant_context, inspector, witness, geometries,

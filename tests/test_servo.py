@@ -148,7 +148,7 @@ def test_a_shove_beyond_the_motors_does_not_wind_the_integral_up():
     integrals = []
     for k in range(1, 301):
         simulator.AdvanceTo(0.01 * k)
-        integrals.append(servo_context.get_discrete_state(2).value().copy())
+        integrals.append(servo.integral(servo_context))
     integrals = np.array(integrals)
     log = build.loggers["frame"].FindLog(simulator.get_context())
     t, hand = log.sample_times(), log.data()[9:].T

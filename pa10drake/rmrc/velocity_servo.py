@@ -5,6 +5,7 @@ import numpy as np
 
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from pa10drake import _kernels
 from pa10drake.pa10 import NUM_JOINTS, VELOCITY_TRACKING_TIME_CONSTANT
 
 # The integral action's time constant (s): a push's deflection is taken
@@ -34,7 +35,9 @@ class VelocityServo(LeafSystem):
     reference angle q_r integrates v_r; so the reference comes to rest
     where the command does, as the real arm's servo (and the driver's
     braking) expects. ``desired_acceleration`` (7) is (u − v_r) / τ, the
-    feed-forward for inverse dynamics. ``desired_state`` (14) is
+    feed-forward for inverse dynamics. Both outputs are state of the
+    update (one compiled call, _kernels.servo_step), for the step after
+    it. ``desired_state`` (14) is
     [q_r + i; v_r] for the joints' PD: i, the integral action on the
     measured angles' error q_r − q (``measured_state``, [q; v]) over
     ``integral_time``, takes back what a push or a model error leaves.
@@ -54,62 +57,48 @@ class VelocityServo(LeafSystem):
                              f"{time_constant}")
         self._period = float(period)
         self._tau = float(time_constant)
-        self._decay = float(np.exp(-self._period / self._tau))
-        self._gain = self._period / float(integral_time)
+        self._gain = 1.0 / float(integral_time)
         self._integral_limits = np.asarray(integral_limits, dtype=float)
         q0 = np.asarray(initial_positions, dtype=float)
-        self._q_index = self.DeclareDiscreteState(BasicVector(q0))
-        self._v_index = self.DeclareDiscreteState(NUM_JOINTS)
-        self._i_index = self.DeclareDiscreteState(NUM_JOINTS)
+        # [q_r; v_r; i], and what the outputs give, state of the same update
+        # (one compiled call, _kernels.servo_step; no output callbacks).
+        zeros = np.zeros(NUM_JOINTS)
+        self._servo = self.DeclareDiscreteState(BasicVector(
+            np.r_[q0, zeros, zeros]))
+        self._desired = self.DeclareDiscreteState(BasicVector(
+            np.r_[q0, zeros]))
+        self._acceleration = self.DeclareDiscreteState(NUM_JOINTS)
         self._command = self.DeclareVectorInputPort("command", 2 * NUM_JOINTS)
         self._measured = self.DeclareVectorInputPort("measured_state",
                                                      2 * NUM_JOINTS)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0,
                                                 self._update)
-        self.DeclareVectorOutputPort(
-            "desired_state", 2 * NUM_JOINTS, self._calc_desired_state,
-            prerequisites_of_calc={self.xd_ticket()})
-        self.DeclareVectorOutputPort(
-            "desired_acceleration", NUM_JOINTS, self._calc_acceleration,
-            prerequisites_of_calc={self.xd_ticket(),
-                                   self._command.ticket()})
+        self.DeclareStateOutputPort("desired_state", self._desired)
+        self.DeclareStateOutputPort("desired_acceleration",
+                                    self._acceleration)
 
     def integral_limits(self) -> np.ndarray:
         """The integral action's bound per joint (rad)."""
         return self._integral_limits.copy()
 
+    def integral(self, context) -> np.ndarray:
+        """The integral action (rad per joint) in ``context``."""
+        return context.get_discrete_state(self._servo).get_value()[
+            2 * NUM_JOINTS:].copy()
+
     def set_positions(self, context, q):
         """The reference at rest at angles ``q``, no integral action."""
+        q = np.asarray(q, dtype=float)
+        zeros = np.zeros(NUM_JOINTS)
         x = context.get_mutable_discrete_state()
-        x.get_mutable_vector(self._q_index).SetFromVector(q)
-        x.get_mutable_vector(self._v_index).SetZero()
-        x.get_mutable_vector(self._i_index).SetZero()
+        x.get_mutable_vector(self._servo).SetFromVector(np.r_[q, zeros, zeros])
+        x.get_mutable_vector(self._desired).SetFromVector(np.r_[q, zeros])
+        x.get_mutable_vector(self._acceleration).SetZero()
 
     def _update(self, context, discrete_state):
-        x = context.get_discrete_state()
-        q, v = x.get_value(self._q_index), x.get_value(self._v_index)
-        u = self._command.Eval(context)[NUM_JOINTS:]
-        lag = v - u
-        discrete_state.set_value(self._q_index, q + self._period * u
-                                 + lag * self._tau * (1.0 - self._decay))
-        discrete_state.set_value(self._v_index, u + lag * self._decay)
-        # Conditional integration: a joint whose PD already asks for the
-        # motor's whole torque (a shove, a blocked joint) holds its integral.
-        integral = x.get_value(self._i_index)
-        error = q - self._measured.Eval(context)[:NUM_JOINTS]
-        held = np.abs(error + integral) >= self._integral_limits
-        discrete_state.set_value(self._i_index, np.clip(
-            integral + np.where(held, 0.0, self._gain * error),
-            -self._integral_limits, self._integral_limits))
-
-    def _calc_desired_state(self, context, output):
-        x = context.get_discrete_state()
-        state = output.get_mutable_value()
-        state[:NUM_JOINTS] = x.get_value(self._q_index) \
-            + x.get_value(self._i_index)
-        state[NUM_JOINTS:] = x.get_value(self._v_index)
-
-    def _calc_acceleration(self, context, output):
-        u = self._command.Eval(context)[NUM_JOINTS:]
-        v = context.get_discrete_state().get_value(self._v_index)
-        output.set_value((u - v) * (1.0 / self._tau))
+        _kernels.servo_step(
+            self._command.Eval(context), self._measured.Eval(context),
+            discrete_state.get_mutable_value(self._servo), self._tau,
+            self._period, self._gain, self._integral_limits,
+            discrete_state.get_mutable_value(self._desired),
+            discrete_state.get_mutable_value(self._acceleration))
