@@ -153,7 +153,10 @@ def test_a_pose_past_a_joint_limit_is_reached_through_the_redundancy(kind):
     assert state[-1] == 1.0
     margin_limit = POSITION_LIMITS - np.deg2rad(
         scenario.jinv.joint_limits.margin_deg)
-    assert np.all(np.abs(th) <= margin_limit[:, None] + 1e-9)
+    # The dynamic arm's servo settles onto its reference through its
+    # integral action: to within a microradian, not to the bit.
+    slack = 1e-9 if kind == "kinematic" else 1e-6
+    assert np.all(np.abs(th) <= margin_limit[:, None] + slack)
     assert np.all(speeds(t, th) <= VELOCITY_LIMITS[:, None] * (1 + 1e-9))
     print(f"{kind} with joint limits: arrived at {t[arrived[0]]:.2f} s, "
           f"S1 at most {np.rad2deg(th[0].max()):.3f} deg")
