@@ -88,21 +88,22 @@ done:
 }
 
 /* servo_step(command, measured, servo, tau, dt, integral_gain, limits,
- * desired): one step of vel_7dof's velocity servo (velocity_servo.py), in
- * place. servo = [q_r; v_r; i] (21): the reference follows u = command[7:]
- * to first order (time constant tau, exactly over the step, u held), i
- * integrates integral_gain · (q_r − q) (q = measured[:7]) within ±limits,
- * held for a joint whose error and integral reach its limit. desired =
- * [q_r + i; v_r] (14) is written for the step that follows.
+ * desired, acceleration): one step of vel_7dof's velocity servo
+ * (velocity_servo.py), in place. servo = [q_r; v_r; i] (21): the reference
+ * follows u = command[7:] to first order (time constant tau, exactly over
+ * the step, u held), i integrates integral_gain · (q_r − q) (q =
+ * measured[:7]) within ±limits, held for a joint whose error and integral
+ * reach its limit. desired = [q_r + i; v_r] (14) and acceleration =
+ * (u − v_r) / tau (7) are written for the step that follows.
  *
  * Tested by tests/test_kernels.py::test_servo_step_matches_numpy and
  * tests/test_servo.py. */
 PyObject *servo_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
-    if (check_count(nargs, 8, "servo_step") < 0) {
+    if (check_count(nargs, 9, "servo_step") < 0) {
         return NULL;
     }
-    Buffer b[5] = {{{0}}};
+    Buffer b[6] = {{{0}}};
     PyObject *result = NULL;
     Py_ssize_t n = 0;
     const double *command = vector(args[0], &b[0], 0, -1, "command", &n);
@@ -118,7 +119,9 @@ PyObject *servo_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         ? vector(args[6], &b[3], 0, n, "limits", NULL) : NULL;
     double *desired = limits ? vector(args[7], &b[4], 1, 2 * n, "desired",
                                       NULL) : NULL;
-    if (desired == NULL) {
+    double *acceleration = desired
+        ? vector(args[8], &b[5], 1, n, "acceleration", NULL) : NULL;
+    if (acceleration == NULL) {
         goto done;
     }
     double decay = exp(-dt / tau);
@@ -136,10 +139,11 @@ PyObject *servo_step(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
         v[j] = u + lag * decay;
         desired[j] = q[j] + integral[j];
         desired[n + j] = v[j];
+        acceleration[j] = (u - v[j]) / tau;
     }
     Py_INCREF(Py_None);
     result = Py_None;
 done:
-    release(b, 5);
+    release(b, 6);
     return result;
 }

@@ -44,7 +44,7 @@ static PyMethodDef methods[] = {
      "v_next)"},
     {"servo_step", (PyCFunction)(void (*)(void))servo_step, METH_FASTCALL,
      "servo_step(command, measured, servo, tau, dt, integral_gain, limits, "
-     "desired)"},
+     "desired, acceleration)"},
     {"jinv_solve", (PyCFunction)(void (*)(void))jinv_solve, METH_FASTCALL,
      "jinv_solve(table, row_scale, inverse_limits, inverse_threshold_sq, "
      "max_damping_sq, primary_rows, qdot_out, spectrum_out, th, "

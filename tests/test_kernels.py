@@ -360,7 +360,7 @@ def reference_servo_step(command, measured, servo, tau, dt, gain, limits):
     decay = np.exp(-dt / tau)
     q = q + dt * u + (v - u) * tau * (1 - decay)
     v = u + (v - u) * decay
-    return np.r_[q, v, integral], np.r_[q + integral, v]
+    return np.r_[q, v, integral], np.r_[q + integral, v], (u - v) / tau
 
 
 def test_servo_step_matches_numpy():
@@ -373,10 +373,10 @@ def test_servo_step_matches_numpy():
                       rng.uniform(-2, 2, 7), rng.uniform(-1.2, 1.2, 7) * limits]
         expected = reference_servo_step(command, measured, servo, 0.015,
                                         1e-3, 10.0, limits)
-        desired = np.empty(14)
+        desired, acceleration = np.empty(14), np.empty(7)
         _kernels.servo_step(command, measured, servo, 0.015, 1e-3, 10.0,
-                            limits, desired)
-        for got, want in zip((servo, desired), expected):
+                            limits, desired, acceleration)
+        for got, want in zip((servo, desired, acceleration), expected):
             np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
 
 

@@ -35,10 +35,9 @@ class VelocityServo(LeafSystem):
     reference angle q_r integrates v_r; so the reference comes to rest
     where the command does, as the real arm's servo (and the driver's
     braking) expects. ``desired_acceleration`` (7) is (u − v_r) / τ, the
-    feed-forward for inverse dynamics, as the step's mean, (u − v_r)(1 −
-    e^(−h/τ))/h over the period h, for the u the next update reads.
-    ``desired_state`` is state of the update (one compiled call,
-    _kernels.servo_step). ``desired_state`` (14) is
+    feed-forward for inverse dynamics. Both outputs are state of the
+    update (one compiled call, _kernels.servo_step), for the step after
+    it. ``desired_state`` (14) is
     [q_r + i; v_r] for the joints' PD: i, the integral action on the
     measured angles' error q_r − q (``measured_state``, [q; v]) over
     ``integral_time``, takes back what a push or a model error leaves.
@@ -61,27 +60,22 @@ class VelocityServo(LeafSystem):
         self._gain = 1.0 / float(integral_time)
         self._integral_limits = np.asarray(integral_limits, dtype=float)
         q0 = np.asarray(initial_positions, dtype=float)
-        # [q_r; v_r; i], and what desired_state gives, state of the same
-        # update (one compiled call, _kernels.servo_step).
+        # [q_r; v_r; i], and what the outputs give, state of the same update
+        # (one compiled call, _kernels.servo_step; no output callbacks).
         zeros = np.zeros(NUM_JOINTS)
         self._servo = self.DeclareDiscreteState(BasicVector(
             np.r_[q0, zeros, zeros]))
         self._desired = self.DeclareDiscreteState(BasicVector(
             np.r_[q0, zeros]))
+        self._acceleration = self.DeclareDiscreteState(NUM_JOINTS)
         self._command = self.DeclareVectorInputPort("command", 2 * NUM_JOINTS)
         self._measured = self.DeclareVectorInputPort("measured_state",
                                                      2 * NUM_JOINTS)
         self.DeclarePeriodicDiscreteUpdateEvent(self._period, 0.0,
                                                 self._update)
         self.DeclareStateOutputPort("desired_state", self._desired)
-        # The step's mean acceleration, from the command the next update
-        # reads: the reference's speed at the step's end, exactly.
-        self._mean_rate = (1.0 - np.exp(-self._period / self._tau)) \
-            / self._period
-        self.DeclareVectorOutputPort(
-            "desired_acceleration", NUM_JOINTS, self._calc_acceleration,
-            prerequisites_of_calc={self.xd_ticket(),
-                                   self._command.ticket()})
+        self.DeclareStateOutputPort("desired_acceleration",
+                                    self._acceleration)
 
     def integral_limits(self) -> np.ndarray:
         """The integral action's bound per joint (rad)."""
@@ -99,16 +93,12 @@ class VelocityServo(LeafSystem):
         x = context.get_mutable_discrete_state()
         x.get_mutable_vector(self._servo).SetFromVector(np.r_[q, zeros, zeros])
         x.get_mutable_vector(self._desired).SetFromVector(np.r_[q, zeros])
+        x.get_mutable_vector(self._acceleration).SetZero()
 
     def _update(self, context, discrete_state):
         _kernels.servo_step(
             self._command.Eval(context), self._measured.Eval(context),
             discrete_state.get_mutable_value(self._servo), self._tau,
             self._period, self._gain, self._integral_limits,
-            discrete_state.get_mutable_value(self._desired))
-
-    def _calc_acceleration(self, context, output):
-        u = self._command.Eval(context)[NUM_JOINTS:]
-        v = context.get_discrete_state(self._servo).get_value()[
-            NUM_JOINTS:2 * NUM_JOINTS]
-        output.set_value((u - v) * self._mean_rate)
+            discrete_state.get_mutable_value(self._desired),
+            discrete_state.get_mutable_value(self._acceleration))
