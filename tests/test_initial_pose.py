@@ -7,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from pydrake.math import RollPitchYaw
+from pydrake.math import RollPitchYaw, RotationMatrix
 from pydrake.systems.analysis import Simulator
 
 from pa10drake.pa10 import POSITION_LIMITS
@@ -41,18 +41,18 @@ def test_the_diagram_starts_with_the_tool_at_the_pose(near):
     scenario = LoadScenario(text=text)
     q = scenario.initial_positions()
     assert np.all(np.abs(q) <= POSITION_LIMITS)
-    build = BuildRmrcDiagram(scenario, log=True)
-    simulator = Simulator(build.diagram)
-    simulator.AdvanceTo(0.0)
-    frame = build.systems.pa10fk.GetOutputPort("frame").Eval(
-        build.systems.pa10fk.GetMyContextFromRoot(simulator.get_context()))
+    build = BuildRmrcDiagram(scenario)
+    # The diagram's own hand frame before its first step (coord_trans:
+    # world, mm).
+    coord_trans = build.systems.coord_trans
+    frame = coord_trans.GetOutputPort("out").Eval(
+        coord_trans.GetMyContextFromRoot(build.diagram.CreateDefaultContext()))
+    np.testing.assert_allclose(frame[9:], [900, 450, 400], atol=0.01)
+    rpy = RollPitchYaw(RotationMatrix(frame[:9].reshape(3, 3))).vector()
+    np.testing.assert_allclose(np.rad2deg(rpy), [0, 10, 60], atol=0.01)
     start = StartHandFrame(scenario)
-    np.testing.assert_allclose(1000 * start.translation(), [900, 450, 400],
-                               atol=0.01)
-    np.testing.assert_allclose(
-        np.rad2deg(RollPitchYaw(start.rotation()).vector()), [0, 10, 60],
-        atol=0.01)
-    assert np.all(np.isfinite(frame))
+    np.testing.assert_allclose(1000 * start.translation(), frame[9:],
+                               atol=1e-6)
     # Nearest the posture asked for: S1 follows it.
     print(f"near {near}: {np.round(np.rad2deg(q), 2)}")
     assert abs(np.rad2deg(q[0]) - near[0]) < 25.0
