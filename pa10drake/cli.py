@@ -100,9 +100,12 @@ def _wait_for_ctrl_c(meshcat):
 
 
 def _waypoint_text(scenario, move, move_context):
-    """"waypoint i/n" of move, or "" when the target comes from sliders or
-    the force task."""
+    """"waypoint i/n" of move ("path pose i/n" of a path), or "" when the
+    target comes from sliders or the force task."""
     from pa10drake.scenario import PressAndSlide, Waypoints
+    from pa10drake.teach.path_target import PathTarget
+    if isinstance(move, PathTarget):
+        return move.ProgressText(move_context)
     if not isinstance(scenario.target, Waypoints) or isinstance(
             scenario.force_task, PressAndSlide) or not scenario.target.poses:
         return ""
@@ -201,15 +204,18 @@ def _run(simulator, scenario, move, move_context, events=(), *,
 def _execute(args, scenario, *, command) -> int:
     """Builds the scenario's diagram and runs it: `sim` and `hw` alike."""
     from pydrake.systems.analysis import ApplySimulatorConfig, Simulator
-    from pa10drake.force.report import ForceEvents, Retract, TerminalCommands
+    from pa10drake.force.report import ForceEvents, ResetCommand, Retract
     from pa10drake.scenario import HardwareArm, PressAndSlide
     from pa10drake.station import BuildRmrcDiagram, ReachableWorkspace
     from pa10drake.status import ArmStatus
+    from pa10drake.teach.teach_controls import TeachControls
+    from pa10drake.terminal import TerminalCommands
 
     hardware = isinstance(scenario.arm, HardwareArm)
     meshcat = _start_meshcat(scenario, args)
     want_log = args.log is not None or getattr(args, "plot", None) is not None
-    build = BuildRmrcDiagram(scenario, meshcat, log=want_log)
+    build = BuildRmrcDiagram(scenario, meshcat, log=want_log,
+                             teach=args.teach is not None)
     diagram = build.diagram
     simulator = Simulator(diagram)
     ApplySimulatorConfig(scenario.simulator_config, simulator)
@@ -239,9 +245,17 @@ def _execute(args, scenario, *, command) -> int:
     # A check evaluates the whole command chain (about 0.5 ms): on the real
     # arm, which must keep real time, every 100 ms.
     events = [_Every(status, 10) if hardware else status]
+    commands = {}
     if sensing:
-        events += [ForceEvents(build, context, scenario),
-                   TerminalCommands(build, context)]
+        events.append(ForceEvents(build, context, scenario))
+        commands.update(ResetCommand(build, context))
+    teaching = None
+    if args.teach is not None:
+        teaching = TeachControls(build, context, meshcat)
+        events.append(teaching)
+        commands.update(teaching.commands())
+    if commands:
+        events.append(TerminalCommands(commands))
 
     start = time.monotonic()
     with _StopRequest() as stop:
@@ -253,6 +267,9 @@ def _execute(args, scenario, *, command) -> int:
             Retract(simulator, build, context, scenario, events)
         if hardware:
             _send_zero(build, context, scenario)
+    if teaching is not None:
+        _write_taught(args, scenario, teaching.Finish(context.get_time()),
+                      command)
     wall = time.monotonic() - start
     simulated = context.get_time()
     print(f"{command}: {simulated:.1f} s in {wall:.1f} s "
@@ -273,6 +290,26 @@ def _execute(args, scenario, *, command) -> int:
         _write_log(args, scenario, build, context, command)
     _wait_for_ctrl_c(meshcat)
     return 0
+
+
+def _write_taught(args, scenario, record, command):
+    """--teach's file: the scenario that replays what was taught."""
+    from pa10drake.teach.taught_scenario import (
+        TaughtScenario, WriteTaughtScenario)
+    taught, words = TaughtScenario(scenario, record)
+    if taught is None:
+        print(f"{command}: nothing taught (no pose recorded and no path); "
+              f"{args.teach} not written", file=sys.stderr, flush=True)
+        return
+    if args.taught_arm is not None:
+        taught.arm = args.taught_arm  # the scenario file's, not hw's
+    header = (f"Taught with `pa10drake {command} "
+              f"{args.scenario or '(default)'} --teach {args.teach}` on "
+              f"{time.strftime('%Y-%m-%d %H:%M')}: {words}.\n"
+              f"Replay: pa10drake sim {args.teach} (or hw).")
+    WriteTaughtScenario(args.teach, taught, header)
+    print(f"taught: {words}; written to {args.teach} (replay: pa10drake sim "
+          f"{args.teach})", flush=True)
 
 
 def _write_log(args, scenario, build, context, command):
@@ -298,8 +335,22 @@ def _write_log(args, scenario, build, context, command):
         PlotLog(arrays, args.plot, v_m=scenario.frm_ctrl.v_m,
                 safety_distance=None if scenario.collision is None
                 else scenario.collision.safety_distance_mm,
-                title=f"pa10drake {command} {args.scenario or '(default)'}")
+                title=f"pa10drake {command} {args.scenario or '(default)'}",
+                **_target_poses(build, context))
         print(f"plot: {args.plot}")
+
+
+def _target_poses(build, context) -> dict:
+    """PlotLog's ``taught`` and ``taught_path``: the poses of a waypoints or
+    path target."""
+    from pa10drake.rmrc import MoveCommand
+    from pa10drake.teach.path_target import PathTarget
+    move = build.systems.move
+    if isinstance(move, PathTarget):
+        return dict(taught=move.frames(), taught_path=True)
+    if isinstance(move, MoveCommand):
+        return dict(taught=move.waypoints(move.GetMyContextFromRoot(context)))
+    return {}
 
 
 def _initialize(simulator, scenario):
@@ -387,7 +438,12 @@ def _sim(args) -> int:
 
 def _hw(args) -> int:
     from pa10drake.scenario import GamepadTeleop, HardwareArm
+    from pa10drake.scenario import DynamicArm
     scenario = _load_scenario(args)
+    # A scenario taught here replays in simulation too: the file's arm, or
+    # the simulated arm that holds like the PA10 for a real-arm file.
+    args.taught_arm = DynamicArm() if isinstance(
+        scenario.arm, HardwareArm) else scenario.arm
     # Any scenario runs on the hardware path here (its arm becomes pa10vel).
     if not isinstance(scenario.arm, HardwareArm):
         scenario.arm = HardwareArm()
@@ -444,6 +500,14 @@ def _add_run_arguments(command, *, default_scenario):
              "localhost: yes, let the network's browsers drive the real arm")
     command.add_argument("--log", metavar="F.npz", default=None,
                          help=LogHelp())
+    command.add_argument(
+        "--teach", metavar="OUT.yaml", default=None,
+        help="record what the arm is shown, and write OUT.yaml, a scenario "
+             "that replays it: a pose each time you ask (the page's "
+             "button, the pad's A, Enter here; the page's drop button, X "
+             "or `undo` drops the last), and with the scenario's teach: "
+             "{path_every_mm, path_every_deg} the hand's path "
+             "(docs/teach.md)")
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -466,7 +530,7 @@ def _parser() -> argparse.ArgumentParser:
                      help="target real-time rate (default 1 with Meshcat, "
                           "as fast as possible without; 0 = as fast as "
                           "possible)")
-    sim.set_defaults(run=_sim)
+    sim.set_defaults(run=_sim, taught_arm=None)
 
     hw = commands.add_parser(
         "hw", help="run the same diagram on the real arm (figure 2-3)",

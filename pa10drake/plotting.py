@@ -5,8 +5,28 @@ import numpy as np
 from pa10drake.pa10 import JOINT_NAMES, POSITION_LIMITS, VELOCITY_LIMITS
 
 
+def PathDistance(points, path_points) -> np.ndarray:
+    """Each of ``points`` (N × 3)'s distance from the polyline through
+    ``path_points`` (M × 3), in their unit."""
+    points = np.asarray(points, dtype=float).reshape(-1, 3)
+    path_points = np.asarray(path_points, dtype=float).reshape(-1, 3)
+    if len(path_points) == 1:
+        return np.linalg.norm(points - path_points[0], axis=1)
+    a, b = path_points[:-1], path_points[1:]
+    d = b - a
+    length2 = np.maximum(np.sum(d * d, axis=1), 1e-12)
+    best = np.full(len(points), np.inf)
+    for start in range(0, len(points), 2000):  # bounded memory
+        q = points[start:start + 2000, None, :]
+        s = np.clip(np.sum((q - a) * d, axis=2) / length2, 0.0, 1.0)
+        nearest = a + s[..., None] * d
+        best[start:start + 2000] = np.linalg.norm(q - nearest,
+                                                  axis=2).min(axis=1)
+    return best
+
+
 def PlotLog(log, filename, *, v_m=None, safety_distance=None,
-            title="pa10drake run"):
+            title="pa10drake run", taught=None, taught_path=False):
     """Draws joint angles, joint speeds against their limits, hand position
     error and hand speed over time into ``filename`` (PNG or SVG).
 
@@ -15,7 +35,10 @@ def PlotLog(log, filename, *, v_m=None, safety_distance=None,
     min_distance (a panel, against ``safety_distance``, mm) and the wrist
     sensor's wrench (a panel: with a force task the measured force in its
     control frame against the reference, else the external force's
-    magnitude)."""
+    magnitude). With ``taught`` (N × 12 frames, world, mm: the target's
+    poses) each pose is marked where the hand came nearest it, and with
+    ``taught_path`` the hand's distance from the path through them is
+    drawn with its error."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -35,6 +58,8 @@ def PlotLog(log, filename, *, v_m=None, safety_distance=None,
     fig, axes = plt.subplots(rows, 1, figsize=(9, 2.75 * rows), sharex=True)
     _plot_joints(axes[0], axes[1], t, th, vel, title)
     _plot_hand(axes[2], axes[3], t, frame, target, v_m)
+    if taught is not None and len(taught):
+        _mark_taught(axes, t, frame, np.asarray(taught), taught_path)
     arrivals = t[1:][np.diff(state) > 0.5]
     for ta in arrivals:
         for a in axes:
@@ -82,6 +107,28 @@ def _plot_hand(error, speed, t, frame, target, v_m):
         speed.axhline(v_m, color="r", ls="--", lw=0.8, label="v_m")
     speed.set_ylabel("hand speed (mm/s)")
     speed.legend(loc="upper right")
+
+
+def _mark_taught(axes, t, frame, taught, path):
+    """The target's poses marked (orange, numbered) where the hand came
+    nearest each; along a path its ends only, and the hand's distance from
+    the path."""
+    hand = frame[:, 9:]
+    marked = taught[[0, -1]] if path and len(taught) > 1 else taught
+    numbers = [1, len(taught)] if path and len(taught) > 1 else \
+        range(1, len(taught) + 1)
+    for number, pose in zip(numbers, marked):
+        k = int(np.argmin(np.linalg.norm(hand - pose[9:], axis=1)))
+        for ax in axes[2:4]:
+            ax.axvline(t[k], color="tab:orange", ls=":", lw=1.0)
+        axes[3].annotate(f"pose {number}", (t[k], 0.98),
+                         xycoords=("data", "axes fraction"), fontsize=7,
+                         color="tab:orange", ha="left", va="top")
+    if path:
+        distance = PathDistance(hand, taught[:, 9:])
+        axes[2].semilogy(t, np.maximum(distance, 1e-3), color="tab:orange",
+                         label="from the taught path")
+        axes[2].legend(loc="upper right")
 
 
 def _plot_jinv(ax, t, diagnostics):

@@ -15,7 +15,7 @@ builds the scenario, each error naming the scenario's field.
 import contextlib
 import dataclasses
 from dataclasses import field
-from pathlib import Path
+import pathlib
 
 import numpy as np
 
@@ -180,6 +180,22 @@ class Waypoints:
 
 
 @dataclasses.dataclass
+class Path:
+    """A path the hand passes through without stopping (a taught one:
+    ``pa10drake sim|hw --teach``): first to ``poses[0]`` as move goes to a
+    waypoint, then along the poses, each reached at its time in
+    ``times_s`` (s, not decreasing; the first is the path's start) or,
+    with ``speed_mm_s``, at that speed of frm_ctrl's combined measure (mm
+    and k_pr mm per radian). A part faster than 90 % of frm_ctrl's v_m is
+    slowed to it. With ``force_task: !PressAndSlide`` the press slides
+    along the path (its pressing axis left to the force loop) in place of
+    ``slide_mm``."""
+    poses: list[Pose] = field(default_factory=list)
+    times_s: list[float] = field(default_factory=list)
+    speed_mm_s: float | None = None
+
+
+@dataclasses.dataclass
 class PoseTeleop:
     """Meshcat sliders x y z roll pitch yaw (world frame) in move's place,
     starting at the hand's start pose (pose teleoperation)."""
@@ -325,6 +341,11 @@ class HandGuiding:
                                                           2.0, 2.0, 2.0])
     stiffness: list[float] = field(default_factory=lambda: [0.0] * 6)
     damping_ratio: list[float] | None = None
+    # The external wrench the hand settles at (N, N·m, the control frame):
+    # [0, 0, 10, 0, 0, 0] in the world presses down with 10 N, so that the
+    # tool guided on a surface keeps pressing on it (the surface pushes
+    # back up; teaching in contact, docs/teach.md).
+    wrench_ref: list[float] = field(default_factory=lambda: [0.0] * 6)
     max_speed_mm_s: float = 200.0
     max_angular_speed: float = 1.0
     max_acceleration_mm_s2: float = 2000.0
@@ -369,6 +390,21 @@ class PressAndSlide:
     retract_mm: float = 20.0
     integral_gain: float = 0.0
     compensate_tool_inertia: bool = False
+
+
+@dataclasses.dataclass
+class Teach:
+    """What ``pa10drake sim|hw --teach OUT.yaml`` records besides the poses
+    asked for (the page's button, the pad's A, Enter in the terminal): with
+    ``path_every_mm`` or ``path_every_deg`` (null: not that measure) the
+    hand's path, a pose each time the hand has travelled that far or turned
+    that much since the last, from its first motion to the end of the run.
+    Where the wrist sensor read more than ``contact_n`` across the path's
+    direction, the path was taught in contact: OUT.yaml presses along it
+    with the force taught."""
+    path_every_mm: float | None = None
+    path_every_deg: float | None = None
+    contact_n: float = 2.0
 
 
 @dataclasses.dataclass
@@ -431,7 +467,7 @@ class Scenario:
     jinv: InverseParams = field(default_factory=InverseParams)
     joint_task: JointVelocities | JointTeleop | Posture | ElbowSwing = field(
         default_factory=JointVelocities)
-    target: Waypoints | PoseTeleop | GamepadTeleop = field(
+    target: Waypoints | PoseTeleop | GamepadTeleop | Path = field(
         default_factory=Waypoints)
     arm: KinematicArm | DynamicArm | HardwareArm = field(
         default_factory=KinematicArm)
@@ -443,6 +479,8 @@ class Scenario:
     force_sensor: ForceSensor | None = None
     force_task: HandGuiding | PressAndSlide | None = None
     pushes: list[Push] = field(default_factory=list)
+    # What --teach records (null: the poses asked for only).
+    teach: Teach | None = None
     meshcat: bool = True
 
     def initial_positions(self) -> np.ndarray:
@@ -471,7 +509,7 @@ def LoadScenario(filename=None, *, data=None, text=None,
     ``--scenario-text``). Raises ValueError naming what was refused."""
     scenario = defaults if defaults is not None else Scenario()
     if filename is not None:
-        path = Path(filename)
+        path = pathlib.Path(filename)
         if not path.is_file():
             raise ValueError(f"scenario: no such file {path}")
         data = path.read_text()

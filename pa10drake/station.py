@@ -18,6 +18,7 @@ from pydrake.systems.rendering import MultibodyPositionToGeometryPose
 from pa10drake import log_contract
 from pa10drake.display import Pa10Display
 from pa10drake.display.add_display import AddDisplay
+from pa10drake.frames import frame_from_transform
 from pa10drake.force import PressAndSlidePath
 from pa10drake.force.add_force_loop import (
     AddForceLoop, AddTaskFrame, ForceAxes, ForceSystems)
@@ -35,8 +36,10 @@ from pa10drake.rmrc import (
 from pa10drake.scenario import (
     Box, CollisionParams, Cylinder, DynamicArm, ElbowSwing, ForceSensor,
     GamepadTeleop, HardwareArm, JointTeleop, JointVelocities, KinematicArm,
-    LoadScenario, Posture, PoseTeleop, PressAndSlide, Scenario,
+    LoadScenario, Path, Posture, PoseTeleop, PressAndSlide, Scenario,
     ScenarioField, ScenarioTransform, Sphere, ToolLoad, Waypoints)
+from pa10drake.teach.path_target import PathTarget, PathTimes
+from pa10drake.teach.teach_recorder import TeachRecorder
 from pa10drake.teleop import GamepadTarget, PoseSliders
 from pa10drake.teleop.add_teleop import (
     AddGamepadTeleop, AddJointTeleop, AddPoseTeleop)
@@ -49,8 +52,10 @@ LOGGED_SIGNALS = log_contract.NAMES
 @dataclasses.dataclass
 class RmrcSystems:
     """The systems AddRmrc added, by seed name, and what they share."""
-    # The target: waypoints, sliders, the gamepad or the press-and-slide path.
-    move: MoveCommand | PoseSliders | GamepadTarget | PressAndSlidePath
+    # The target: waypoints, sliders, the gamepad, a path or the
+    # press-and-slide path.
+    move: (MoveCommand | PoseSliders | GamepadTarget | PathTarget
+           | PressAndSlidePath)
     frm_ctrl: FrameController
     coord_trans: CoordinateTransform
     pa10fk: ForwardKinematics
@@ -262,6 +267,10 @@ def _add_joint_task(builder, config, scenario, model, meshcat
 
 def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
     task = scenario.force_task
+    if isinstance(config, Path):
+        path = builder.AddSystem(_path_target(config, scenario, task))
+        return TargetPorts(path, path.GetOutputPort("frame"),
+                           path.GetInputPort("state"))
     if isinstance(task, PressAndSlide):
         if not isinstance(config, Waypoints):
             raise ValueError(f"scenario: target: !{type(config).__name__} "
@@ -292,6 +301,33 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
             period=scenario.time_step))
         return TargetPorts(move, move.GetOutputPort("frame"),
                            move.GetInputPort("state"))
+
+
+def _path_target(config, scenario, task) -> PathTarget:
+    """path for ``target: !Path``: its poses at their times (or speed), no
+    part faster than frm_ctrl's v_m allows; pressing with a press and
+    slide task."""
+    frames = [frame_from_transform(ScenarioTransform(
+        pose, f"target.poses[{i}]")) for i, pose in enumerate(config.poses)]
+    with ScenarioField("target"):
+        if not frames:
+            raise ValueError("poses: a path needs at least one pose")
+        speed = config.speed_mm_s
+        if speed is not None and not (np.isfinite(speed) and speed > 0):
+            raise ValueError(f"speed_mm_s must be > 0 (or null), got {speed}")
+        times = np.asarray(config.times_s, dtype=float).reshape(-1)
+        if speed is None and (times.shape != (len(frames),) or not np.all(
+                np.isfinite(times)) or np.any(np.diff(times) < 0)):
+            raise ValueError(
+                f"times_s must be {len(frames)} times (s, one per pose, not "
+                f"decreasing), or give speed_mm_s; got {config.times_s}")
+        params = scenario.frm_ctrl
+        times = PathTimes(frames, times=times, speed_mm_s=speed,
+                          k_pr=params.k_pr, v_m=params.v_m)
+        pressing = isinstance(task, PressAndSlide)
+        return PathTarget(frames, times, k_pv=params.k_pv,
+                          settle_s=task.settle_s if pressing else 0.0,
+                          period=scenario.time_step)
 
 
 def _slider_ranges(scenario, model) -> list:
@@ -550,6 +586,7 @@ class RmrcBuild:
     systems: RmrcSystems
     loggers: dict
     display: Pa10Display | None = None
+    teach: TeachRecorder | None = None  # with teach=True
 
     def LogArrays(self, context) -> dict:
         """The loggers' records in ``context`` (the root's) as the arrays
@@ -571,8 +608,30 @@ class RmrcBuild:
         return arrays
 
 
+def _add_teach_recorder(builder, systems, scenario) -> TeachRecorder:
+    """teach, recording the hand (and with the wrist sensor its force) for
+    the scenario's ``teach`` settings."""
+    settings = scenario.teach
+    with ScenarioField("teach"):
+        recorder = builder.AddSystem(TeachRecorder(
+            path_every_mm=None if settings is None else settings.path_every_mm,
+            path_every_deg=None if settings is None
+            else settings.path_every_deg,
+            tool=frame_from_transform(ScenarioTransform(scenario.tool,
+                                                        "tool")),
+            k_pr=scenario.frm_ctrl.k_pr))
+    builder.Connect(systems.coord_trans.GetOutputPort("out"),
+                    recorder.GetInputPort("frame"))
+    builder.Connect(systems.arm_ports.display_th, recorder.GetInputPort("th"))
+    if systems.force is not None:
+        builder.Connect(systems.force.conditioner.GetOutputPort("wrench"),
+                        recorder.GetInputPort("wrench"))
+    return recorder
+
+
 def BuildRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
-                     log: bool = False, lcm=None) -> RmrcBuild:
+                     log: bool = False, lcm=None,
+                     teach: bool = False) -> RmrcBuild:
     """The specification's figure as a Diagram named "rmrc".
 
     ``scenario`` defaults to the embedded default tour. The Diagram exports
@@ -590,7 +649,9 @@ def BuildRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
     vel_7dof, posed by its plant). With ``log``, vector loggers
     ``log_<name>`` record every step each of those signals. With a
     ``!HardwareArm`` the arm is pa10vel (``lcm`` is an optional DrakeLcm to
-    use); every other subsystem and connection is the same.
+    use); every other subsystem and connection is the same. With ``teach``,
+    a TeachRecorder (``teach``) records the hand for the scenario's
+    ``teach`` settings (pa10drake.teach).
     """
     scenario = scenario if scenario is not None else LoadScenario()
     builder = DiagramBuilder()
@@ -613,10 +674,12 @@ def BuildRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,
     if isinstance(systems.move, GamepadTarget):
         builder.ExportOutput(systems.move.GetOutputPort("status"),
                              "gamepad_status")
+    recorder = _add_teach_recorder(builder, systems, scenario) if teach \
+        else None
     diagram = builder.Build()
     diagram.set_name("rmrc")
     return RmrcBuild(diagram=diagram, systems=systems, loggers=loggers,
-                     display=display)
+                     display=display, teach=recorder)
 
 
 def MakeRmrcDiagram(scenario: Scenario | None = None, meshcat=None, *,

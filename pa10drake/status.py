@@ -6,6 +6,8 @@ import sys
 import numpy as np
 
 from pa10drake.lcmtypes import lcmt_pa10_status
+from pa10drake.rmrc.move_command import MoveCommand
+from pa10drake.teach.path_target import PathTarget
 from pa10drake.pa10 import JOINT_NAMES, POSITION_LIMITS
 from pa10drake.guard.collision_guard import (
     HOLDS, MODE_WORDS, PASSES, RECOVERS, PairWords)
@@ -86,10 +88,12 @@ class ArmStatus:
                 apart = "; ".join(PairWords(*pair) for pair in pairs)
                 first = (f"{pairs[0][0]}–{pairs[0][1].split('/')[-1]}"
                          if pairs else "")
-                reasons[("guard", f"{mode} {which}")] = (
+                heading = self._heading()
+                reasons[("guard", f"{mode} {which} {heading}")] = (
                     f"the collision guard {MODE_WORDS[mode]}"
                     + (f": {apart}" if apart else "")
-                    + f" (safety {self._safety:g} mm)",
+                    + f" (safety {self._safety:g} mm)"
+                    + (f", on the way to {heading}" if heading else ""),
                     f"guard {GUARD_LABELS.get(mode, 'stopped')}"
                     + (f": {first}" if first else ""))
         if self._follows_target:
@@ -132,6 +136,22 @@ class ArmStatus:
                     "no session with the driver: the arm is stopped",
                     "driver: no session")
         return reasons
+
+    def _heading(self) -> str:
+        """The waypoint ("waypoint 2/3 [x y z] mm") or path pose the target
+        is heading for, or ""."""
+        move = self._systems.move
+        move_context = move.GetMyContextFromRoot(self._context)
+        if isinstance(move, PathTarget):
+            return move.ProgressText(move_context)
+        if not isinstance(move, MoveCommand) or not self._follows_target:
+            return ""
+        index = move.waypoint_index(move_context)
+        if index < 0:
+            return ""
+        waypoints = move.waypoints(move_context)
+        xyz = " ".join(f"{v:.0f}" for v in waypoints[index][9:])
+        return f"waypoint {index + 1}/{len(waypoints)} [{xyz}] mm"
 
     def _driver_message(self) -> str:
         """The words of the driver's latest status (its ``message``: why

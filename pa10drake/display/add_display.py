@@ -4,8 +4,11 @@ import numpy as np
 
 from pa10drake.display.force_markers import ForceMarkers
 from pa10drake.display.pa10disp import Pa10Display
+from pa10drake.display.taught_markers import DrawTargetPoses
 from pa10drake.frames import frame_from_transform
 from pa10drake.hardware.pa10vel import Pa10Hardware
+from pa10drake.rmrc.move_command import MoveCommand
+from pa10drake.teach.path_target import PathTarget
 from pa10drake.scenario import CollisionParams, PressAndSlide, Waypoints
 
 
@@ -39,9 +42,22 @@ def AddDisplay(builder, systems, scenario, meshcat, workspace):
             isinstance(scenario.force_task, PressAndSlide):
         builder.Connect(systems.move.GetOutputPort("frame"),
                         display.GetInputPort("target"))
+    _draw_target_poses(systems, scenario, meshcat)
     if systems.force is not None:
         _add_force_markers(builder, systems, scenario, meshcat)
     return display
+
+
+def _draw_target_poses(systems, scenario, meshcat):
+    """A waypoints target's poses as small triads, a path's as a line (a
+    replay's taught ones among them)."""
+    move = systems.move
+    if isinstance(move, PathTarget):
+        DrawTargetPoses(meshcat, move.frames(), path=True)
+    elif isinstance(move, MoveCommand) and isinstance(
+            scenario.target, Waypoints) and scenario.target.poses:
+        DrawTargetPoses(meshcat, move.waypoints(move.CreateDefaultContext()),
+                        path=False)
 
 
 def _add_force_markers(builder, systems, scenario, meshcat):

@@ -96,7 +96,7 @@ def _admittance(task, X_FT, tool_mass, period) -> AdmittanceController:
     return AdmittanceController(
         control_frame=task.frame, tool=tool, mass=task.mass,
         damping=task.damping, stiffness=task.stiffness,
-        damping_ratio=task.damping_ratio,
+        damping_ratio=task.damping_ratio, wrench_ref=task.wrench_ref,
         max_speed_mm_s=task.max_speed_mm_s,
         max_angular_speed=task.max_angular_speed,
         max_acceleration_mm_s2=task.max_acceleration_mm_s2,

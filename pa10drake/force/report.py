@@ -1,11 +1,9 @@
 """The force loop in the terminal running `pa10drake sim|hw`: its changes
-as they happen (ForceEvents), `reset` typed there (TerminalCommands), the
+as they happen (ForceEvents), `reset` typed there (ResetCommand), the
 back-off at the end of press and slide (Retract), and its lines in the
 run's summary (PrintForceSummary)."""
 
-import queue
 import sys
-import threading
 
 import numpy as np
 
@@ -64,40 +62,22 @@ class ForceEvents:
             self._stopped = reason
 
 
-class TerminalCommands:
-    """Lines typed in the terminal while a run with the wrist sensor goes
-    on, read by a thread of their own and acted on by ``check``: ``reset``
-    resets a protective stop, as the page's button does."""
+def ResetCommand(build, context) -> dict:
+    """The terminal's ``reset``: resets a protective stop, as the page's
+    button does (for pa10drake.terminal.TerminalCommands)."""
+    stop = build.systems.force.stop
+    stop_context = stop.GetMyContextFromRoot(context)
 
-    def __init__(self, build, context):
-        self._stop = build.systems.force.stop
-        self._stop_context = self._stop.GetMyContextFromRoot(context)
-        self._lines = queue.Queue()
-        threading.Thread(target=self._read, daemon=True).start()
-        print("type `reset` and Enter here to reset a protective stop",
-              flush=True)
+    def reset(t):
+        if stop.reason(stop_context):
+            stop.reset(stop_context)
+            print(f"t = {t:.3f} s: protective stop reset from the terminal",
+                  flush=True)
+        else:
+            print(f"t = {t:.3f} s: reset: no protective stop to reset",
+                  flush=True)
 
-    def _read(self):
-        try:
-            for line in sys.stdin:
-                self._lines.put(line.strip())
-        except (OSError, ValueError):  # no stdin to read (closed, captured)
-            return
-
-    def check(self, t):
-        while not self._lines.empty():
-            line = self._lines.get()
-            if line == "reset":
-                if self._stop.reason(self._stop_context):
-                    self._stop.reset(self._stop_context)
-                    print(f"t = {t:.3f} s: protective stop reset from the "
-                          f"terminal", flush=True)
-                else:
-                    print(f"t = {t:.3f} s: reset: no protective stop to "
-                          f"reset", flush=True)
-            elif line:
-                print(f"unknown command {line!r}: type `reset` and Enter "
-                      f"to reset a protective stop", flush=True)
+    return {"reset": ("resets a protective stop", reset)}
 
 
 def Retract(simulator, build, context, scenario, events):

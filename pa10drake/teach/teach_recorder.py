@@ -1,0 +1,214 @@
+"""teach: the hand's poses recorded while a person moves the arm."""
+
+import copy
+import dataclasses
+
+import numpy as np
+
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import EventStatus, LeafSystem
+
+from pa10drake.frames import IDENTITY_FRAME, validate_frame
+
+# The hand counts as moving once it is this far (mm) or turned this much
+# (deg) from where it rested: the path starts there.
+MOTION_MM, MOTION_DEG = 0.5, 0.25
+# The hand's speed is smoothed over this (s) before its peak is kept: the
+# speed a person showed, not one step's jitter.
+SPEED_SMOOTHING_S = 0.1
+# Slower than this (mm/s, frm_ctrl's combined measure) the hand is at rest.
+RESTING_MM_S = 1.0
+
+
+@dataclasses.dataclass(frozen=True)
+class TaughtPose:
+    """A recorded pose: at time ``t`` (s), the tool frame (12, world, mm),
+    the joint angles (7, rad) and the external force on the tool (3, world,
+    N; None without the wrist sensor): on the path its mean since the
+    path's previous pose, else the reading then."""
+    t: float
+    frame: np.ndarray
+    th: np.ndarray
+    force: np.ndarray | None
+
+
+def _turn_deg(a, b) -> float:
+    """The angle (deg) between the rotations of frames ``a`` and ``b``."""
+    R = a[:9].reshape(3, 3).T @ b[:9].reshape(3, 3)
+    return float(np.rad2deg(np.arccos(np.clip((np.trace(R) - 1) / 2,
+                                              -1.0, 1.0))))
+
+
+class TeachRecord:
+    """What a teaching run recorded (TeachRecorder's abstract state): the
+    poses asked for, the path, the hand's peak speed. Its poses are never
+    changed once made, so a copy shares them."""
+
+    def __init__(self):
+        self.poses = []  # TaughtPose, asked for
+        self.path = []  # TaughtPose, every so far
+        self.rest = None  # where the hand rested before its first motion
+        self.previous = None  # the last update's
+        self.last_moving = None  # the last update's while the hand moved
+        self.smoothed_speed = 0.0  # mm/s, frm_ctrl's combined measure
+        self.peak_speed = 0.0
+        self.force_sum = np.zeros(3)  # N·s since the last path pose
+        self.force_time = 0.0  # s
+
+    def __deepcopy__(self, memo):
+        twin = copy.copy(self)
+        twin.poses = list(self.poses)
+        twin.path = list(self.path)
+        return twin
+
+
+class TeachRecorder(LeafSystem):
+    """Records the hand's poses: those asked for, and a path.
+
+    .. pydrake_system::
+
+        name: teach
+        input_ports:
+        - frame
+        - th
+        - wrench (optional)
+
+    ``frame`` (12, world, mm; coord_trans's) and ``th`` (7, rad) are the
+    hand and the arm; ``wrench`` (6, the sensor frame; ft_cond's) the
+    external wrench on the tool, kept as a force in the world with each
+    pose (``tool``, the tool frame in the flange frame, turns it). Every
+    ``period`` an update records, with ``path_every_mm`` or
+    ``path_every_deg`` (None: not that measure), a path pose each time the
+    hand has travelled that far or turned that much since the last, from
+    the pose it rested at before it first moved; and the peak of the hand's
+    speed (frm_ctrl's measure: sqrt(v² + (k_pr ω)²), smoothed over 0.1 s).
+    ``RecordPose`` records the hand's pose now, ``DropLastPose`` forgets
+    the last; ``Finish`` ends the path where the hand last moved. All of it
+    is the TeachRecord in the context's abstract state.
+    """
+
+    def __init__(self, *, path_every_mm=None, path_every_deg=None,
+                 tool=IDENTITY_FRAME, k_pr=200.0, period=0.01):
+        super().__init__()
+        self.set_name("teach")
+        for name, value in (("path_every_mm", path_every_mm),
+                            ("path_every_deg", path_every_deg)):
+            if value is not None and not (np.isfinite(value) and value > 0):
+                raise ValueError(f"teach: {name} must be > 0 (or null), got "
+                                 f"{value}")
+        if not (np.isfinite(period) and period > 0):
+            raise ValueError(f"teach: period must be > 0, got {period}")
+        self._every_mm = np.inf if path_every_mm is None else path_every_mm
+        self._every_deg = np.inf if path_every_deg is None else \
+            path_every_deg
+        self._records_path = path_every_mm is not None or \
+            path_every_deg is not None
+        self._R_FT = validate_frame(tool, "teach: tool")[:9].reshape(3, 3)
+        self._k_pr = float(k_pr)
+        self._period = float(period)
+        self._frame = self.DeclareVectorInputPort("frame", 12)
+        self._th = self.DeclareVectorInputPort("th", 7)
+        self._wrench = self.DeclareVectorInputPort("wrench", 6)
+        self._record_index = self.DeclareAbstractState(
+            AbstractValue.Make(TeachRecord()))
+        self.DeclarePeriodicUnrestrictedUpdateEvent(period, 0.0, self._update)
+
+    def records_path(self) -> bool:
+        """Whether a path is recorded (path_every_mm or path_every_deg)."""
+        return self._records_path
+
+    def record(self, context) -> TeachRecord:
+        """The record in ``context`` (not to be changed)."""
+        return context.get_abstract_state(self._record_index).get_value()
+
+    def _mutable_record(self, context) -> TeachRecord:
+        return context.get_mutable_abstract_state(
+            self._record_index).get_mutable_value()
+
+    def _now(self, context) -> TaughtPose:
+        frame = self._frame.Eval(context).copy()
+        force = None
+        if self._wrench.HasValue(context):
+            R_WF = frame[:9].reshape(3, 3) @ self._R_FT.T
+            force = R_WF @ self._wrench.Eval(context)[:3]
+        return TaughtPose(context.get_time(), frame,
+                          self._th.Eval(context).copy(), force)
+
+    def RecordPose(self, context) -> tuple[int, TaughtPose]:
+        """Records the hand's pose now (also on the path, once it moves);
+        returns its number (from 1) and the pose."""
+        record = self._mutable_record(context)
+        pose = self._now(context)
+        record.poses.append(pose)
+        if record.path and pose.t > record.path[-1].t:
+            record.path.append(self._with_mean_force(record, pose))
+        return len(record.poses), pose
+
+    def DropLastPose(self, context) -> tuple[int, TaughtPose] | None:
+        """Forgets the last pose asked for; its number and the pose, or
+        None when there is none."""
+        record = self._mutable_record(context)
+        if not record.poses:
+            return None
+        pose = record.poses.pop()
+        record.path = [p for p in record.path if p.t != pose.t]
+        return len(record.poses) + 1, pose
+
+    def Finish(self, context) -> TeachRecord:
+        """Ends the path at the pose the hand last moved to (if it moved)
+        and returns the record."""
+        record = self._mutable_record(context)
+        end = record.last_moving
+        if record.path and end is not None and end.t > record.path[-1].t:
+            last = record.path[-1]
+            if np.linalg.norm(end.frame[9:] - last.frame[9:]) > 0.05 or \
+                    _turn_deg(last.frame, end.frame) > 0.05:
+                record.path.append(self._with_mean_force(record, end))
+        return record
+
+    def _update(self, context, state):
+        record = state.get_mutable_abstract_state(
+            self._record_index).get_mutable_value()
+        now = self._now(context)
+        previous = record.previous
+        record.previous = now
+        if previous is None:
+            record.rest = now
+            return EventStatus.Succeeded()
+        step = np.hypot(np.linalg.norm(now.frame[9:] - previous.frame[9:]),
+                        self._k_pr * np.deg2rad(_turn_deg(previous.frame,
+                                                          now.frame)))
+        share = min(self._period / SPEED_SMOOTHING_S, 1.0)
+        record.smoothed_speed += share * (step / self._period -
+                                          record.smoothed_speed)
+        record.peak_speed = max(record.peak_speed, record.smoothed_speed)
+        if step / self._period > RESTING_MM_S:
+            record.last_moving = now
+        if not self._records_path:
+            return EventStatus.Succeeded()
+        if not record.path:
+            rest = record.rest
+            if np.linalg.norm(now.frame[9:] - rest.frame[9:]) > MOTION_MM or \
+                    _turn_deg(rest.frame, now.frame) > MOTION_DEG:
+                # The path starts where the hand rested, the moment before.
+                record.path = [dataclasses.replace(rest, t=previous.t), now]
+            return EventStatus.Succeeded()
+        if now.force is not None:
+            record.force_sum = record.force_sum + now.force * self._period
+            record.force_time += self._period
+        last = record.path[-1]
+        if np.linalg.norm(now.frame[9:] - last.frame[9:]) >= self._every_mm \
+                or _turn_deg(last.frame, now.frame) >= self._every_deg:
+            record.path.append(self._with_mean_force(record, now))
+        return EventStatus.Succeeded()
+
+    @staticmethod
+    def _with_mean_force(record, pose) -> TaughtPose:
+        """``pose`` with the mean force since the path's previous pose (and
+        the sum started again)."""
+        if record.force_time > 0:
+            pose = dataclasses.replace(
+                pose, force=record.force_sum / record.force_time)
+        record.force_sum = np.zeros(3)
+        record.force_time = 0.0
+        return pose
