@@ -14,12 +14,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from pydrake.geometry import Meshcat
 from pydrake.math import RollPitchYaw, RotationMatrix
 
 from pa10drake.pa10 import FLANGE_FRAME_NAME, POSITION_LIMITS, VELOCITY_LIMITS
 from pa10drake.plotting import PathDistance
 from pa10drake.scenario import LoadScenario, Path as PathTarget, Waypoints
-from pa10drake.station import MakeModel
+from pa10drake.station import BuildRmrcDiagram, MakeModel
 
 REPO = Path(__file__).resolve().parent.parent
 PA10DRAKE = [sys.executable, "-m", "pa10drake.cli"]
@@ -147,6 +148,11 @@ def test_scripted_pushes_teach_a_path_the_kinematic_arm_replays(tmp_path):
     print(f"speed shown {shown:.1f} mm/s, replayed {replayed:.1f} mm/s")
     assert replayed <= shown * 1.02
     assert (tmp_path / "replay.png").stat().st_size > 10_000
+    # The page draws the path as a line, its ends as triads.
+    meshcat = Meshcat()
+    BuildRmrcDiagram(LoadScenario(taught, text=KINEMATIC), meshcat)
+    assert meshcat.HasPath("/taught/path")
+    assert meshcat.HasPath("/taught/poses/1")
 
 
 def read_lines(stream, lines):
@@ -230,6 +236,16 @@ pushes:
               f"{turned:.3f} deg at t = {log['t'][k]:.2f} s")
         assert error[k] < 1.0 and turned < 0.5
         k_last = k
+    # A pose the guard would not allow (a ball where pose 2 was) is named
+    # when the replay reaches for it.
+    ball = (f"{{obstacles: [{{name: ball, shape: !Sphere {{radius_mm: 30}}, "
+            f"pose: {{xyz_mm: {poses[1].xyz_mm}}}}}], arm: !KinematicArm {{}}}}")
+    held = run("sim", taught, "--no-meshcat", "--duration", "12",
+               "--scenario-text", ball)
+    said = [line for line in held.splitlines() if "collision guard" in line]
+    print("\n".join(said))
+    assert any("obstacle 'ball'" in line and "on the way to waypoint 2/3"
+               in line for line in said)
     # No faster than the hand was shown.
     assert replay.frm_ctrl.v_m <= 200.0
     shown = replay.frm_ctrl.v_m
@@ -301,3 +317,28 @@ def test_a_path_taught_on_a_box_replays_as_a_press_with_the_taught_force(
     assert across.max() < 3.0
     # Along the whole taught contact part.
     assert np.linalg.norm(hand[pressing][-1, :2] - points[-1, :2]) < 5.0
+
+
+@pytest.mark.parametrize("target, refused", [
+    ("!Path {poses: []}", "target: poses: a path needs at least one pose"),
+    ("!Path {poses: [{xyz_mm: [900, 500, 400]}, {xyz_mm: [950, 500, 400]}], "
+     "times_s: [1.0, 0.5]}", "target: times_s must be 2 times"),
+    ("!Path {poses: [{xyz_mm: [900, 500, 400]}], speed_mm_s: -5}",
+     "target: speed_mm_s must be > 0"),
+])
+def test_a_bad_path_is_refused_naming_the_field(target, refused):
+    result = subprocess.run(
+        PA10DRAKE + ["sim", "--no-meshcat", "--scenario-text",
+                     f"{{target: {target}}}"],
+        capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert result.returncode == 2
+    assert refused in result.stderr, result.stderr
+
+
+def test_teach_settings_are_checked():
+    result = subprocess.run(
+        PA10DRAKE + ["sim", "--no-meshcat", "--teach", "/dev/null",
+                     "--scenario-text", "{teach: {path_every_mm: 0}}"],
+        capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert result.returncode == 2
+    assert "scenario: teach: path_every_mm must be > 0" in result.stderr
