@@ -1,13 +1,15 @@
 #!/usr/bin/env python3
 """docs/meshcat.md's pictures of the three teleoperation pages, controls
-open.
+open, and docs/teach.md's of a path being taught.
 
 Runs diagrams/joint_teleop.yaml, diagrams/pose_teleop.yaml and
 diagrams/gamepad_teleop.yaml in this process with a Meshcat of its own,
 opens each page in headless Chromium (through Playwright, on the system's
 `chromium`), opens the controls as a user would, moves the sliders (or a
 gamepad injected into the page) and saves docs/joint_teleop.png,
-docs/pose_teleop.png and docs/gamepad_teleop.png. Needs `pip install
+docs/pose_teleop.png and docs/gamepad_teleop.png; then diagrams/teach.yaml
+guided by scripted pushes, three poses recorded on the way, as
+docs/teach_path.png. Needs `pip install
 playwright` (no browser download: it drives /usr/bin/chromium or
 CHROMIUM=path).
 
@@ -121,6 +123,39 @@ def gamepad_teleop(browser, out):
     print(f"wrote {out}")
 
 
+def teach_path(browser, out):
+    """diagrams/teach.yaml guided by scripted pushes (as a person would
+    push the tool), a pose recorded at each pause: the page draws the path
+    and the poses as they are taught."""
+    from pa10drake.teach.teach_controls import TeachControls
+    meshcat = Meshcat()
+    # From the front-left, above the hand's way.
+    meshcat.SetCameraPose(np.array([1.22, 0.12, 0.62]),
+                          np.array([1.03, 0.58, 0.40]))
+    scenario = LoadScenario(str(REPO / "diagrams" / "teach.yaml"), text=(
+        "{pushes: [{t0_s: 0.5, duration_s: 1.2, force_n: [12, 0, 0]}, "
+        "{t0_s: 2.2, duration_s: 1.2, force_n: [0, 10, 5]}, "
+        "{t0_s: 3.9, duration_s: 1.2, force_n: [-6, 4, -8]}]}"))
+    build = BuildRmrcDiagram(scenario, meshcat, teach=True)
+    simulator = Simulator(build.diagram)
+    simulator.Initialize()
+    context = simulator.get_context()
+    controls = TeachControls(build, context, meshcat)
+    page = browser.new_page(viewport={"width": 1280, "height": 760})
+    page.goto(meshcat.web_url())
+    for t in np.arange(0.05, 6.0, 0.05):
+        run_for(simulator, 0.05, step=0.01)
+        controls.check(t)
+        if any(abs(t - pause) < 0.025 for pause in (0.3, 2.0, 3.7, 5.6)):
+            controls.record(t)
+    controls.Finish(context.get_time())
+    page.get_by_text("Open Controls").click()
+    run_for(simulator, 0.5)
+    page.screenshot(path=str(out))
+    page.close()
+    print(f"wrote {out}")
+
+
 def main():
     from playwright.sync_api import sync_playwright
     chromium = os.environ.get("CHROMIUM") or shutil.which("chromium")
@@ -132,6 +167,7 @@ def main():
         shoot(browser, "pose_teleop.yaml", pose_teleop,
               DOCS / "pose_teleop.png")
         gamepad_teleop(browser, DOCS / "gamepad_teleop.png")
+        teach_path(browser, DOCS / "teach_path.png")
         browser.close()
 
 

@@ -362,7 +362,8 @@ class PressAndSlide:
     ``approach_speed_mm_s`` until the force reaches ``contact_n``, hold
     the force, and ``settle_s`` after contact move the target by
     ``slide_mm`` (world frame) at ``slide_speed_mm_s``. The target is the
-    hand's start pose, then the slide: ``target:`` is not used. The
+    hand's start pose, then the slide: ``target:`` is not used, unless it
+    is a ``!Path``: then the slide is along the path. The
     pressing axis follows the force loop (damping ``damping`` N·s/m,
     virtual mass ``mass`` kg), the other five axes the target. The task
     starts where the tool is and waits, the arm still, until the sensor's

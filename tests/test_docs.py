@@ -195,8 +195,11 @@ def test_every_command_line_names_what_exists():
                     problems.append(f"{where}: no subcommand {sub}")
                     continue
             problems += check_options(rest, pa10drake_help(sub), where)
+            # The file after --teach is one the run writes.
+            written = {b for a, b in zip(rest, rest[1:]) if a == "--teach"}
             problems += [f"{where}: no file {w}" for w in rest
-                         if w.endswith(".yaml") and not (REPO / w).exists()]
+                         if w.endswith(".yaml") and w not in written
+                         and not (REPO / w).exists()]
         elif program == "make":
             counts["make"] += 1
             problems += [f"{where}: no make target {w}" for w in words[1:]

@@ -3,15 +3,16 @@ page: while teaching (pa10drake.teach) and for a replay's target."""
 
 import numpy as np
 
-from pydrake.geometry import Rgba
+from pydrake.geometry import Cylinder, Rgba
 
-from pa10drake.display.markers import AddTriad
+from pa10drake.display.markers import AddTriad, _rod
 from pa10drake.frames import transform_from_frame
 
 # Where they are drawn in the page's tree.
 TAUGHT_PATH = "/taught"
-TRIAD_LENGTH_M = 0.04
+TRIAD_LENGTH_M = 0.05
 PATH_RGBA = Rgba(0.95, 0.55, 0.05, 1.0)
+PATH_RADIUS_M = 0.002
 
 
 def DrawTaughtPose(meshcat, number, frame):
@@ -27,13 +28,18 @@ def DeleteTaughtPose(meshcat, number):
     meshcat.Delete(f"{TAUGHT_PATH}/poses/{number}")
 
 
-def DrawTaughtPath(meshcat, frames):
-    """The positions of ``frames`` (N × 12, world, mm) as one line."""
+def DrawTaughtPath(meshcat, frames, drawn=0) -> int:
+    """The positions of ``frames`` (N × 12, world, mm) as a line of thin
+    rods (a browser draws a WebGL line one pixel wide), from the
+    ``drawn``-th on (those before are drawn already); returns how many
+    are drawn now."""
     points = np.asarray(frames, dtype=float).reshape(-1, 12)[:, 9:] / 1000.0
-    if len(points) < 2:
-        return
-    meshcat.SetLine(f"{TAUGHT_PATH}/path", points.T.copy(order="F"),
-                    line_width=3.0, rgba=PATH_RGBA)
+    for k in range(max(drawn, 1), len(points)):
+        X, length = _rod(points[k - 1], points[k])
+        path = f"{TAUGHT_PATH}/path/{k}"
+        meshcat.SetObject(path, Cylinder(PATH_RADIUS_M, length), PATH_RGBA)
+        meshcat.SetTransform(path, X)
+    return len(points)
 
 
 def DrawTargetPoses(meshcat, frames, *, path):

@@ -13,7 +13,7 @@ from pa10drake.teleop.gamepad_target import BUTTON_A, BUTTON_X, PRESSED
 RECORD_BUTTON = "teach: record pose (pad A, Enter)"
 DROP_BUTTON = "teach: drop last pose (pad X, undo)"
 PAD_RECORD, PAD_DROP = BUTTON_A, BUTTON_X
-# The page's line of the path is redrawn at most this often (s).
+# The page's line of the path is extended at most this often (s).
 PATH_REDRAW_S = 0.25
 
 
@@ -112,14 +112,15 @@ class TeachControls:
                   file=self._out, flush=True)
             self._path_said = True
         drawn, when = self._path_drawn
-        if self._meshcat is not None and len(path) != drawn and \
+        if self._meshcat is not None and len(path) > drawn and \
                 t - when >= PATH_REDRAW_S:
-            DrawTaughtPath(self._meshcat, [pose.frame for pose in path])
-            self._path_drawn = (len(path), t)
+            self._path_drawn = (DrawTaughtPath(
+                self._meshcat, [pose.frame for pose in path], drawn), t)
 
     def Finish(self, t):
         """Ends the path; draws it whole."""
         record = self._recorder.Finish(self._context)
-        if self._meshcat is not None and record.path:
-            DrawTaughtPath(self._meshcat, [pose.frame for pose in record.path])
+        if self._meshcat is not None:
+            DrawTaughtPath(self._meshcat, [pose.frame for pose in record.path],
+                           self._path_drawn[0])
         return record
