@@ -3,6 +3,7 @@ open in Chromium, a pose recorded by the page's button and by an injected
 pad's A, dropped by X; the taught poses drawn in the page, then in the
 replay's."""
 
+import signal
 import subprocess
 import sys
 import threading
@@ -62,12 +63,35 @@ def count_said(lines, text):
     return sum(text in line for _, line in list(lines))
 
 
+def said_time(line):
+    return float(line.split()[2])
+
+
+def press(page, lines, button, said):
+    """Presses and releases the pad's ``button``; the line that says it."""
+    before = count_said(lines, said)
+    set_pad(page, buttons={button: 1.0})
+    deadline = time.monotonic() + 30
+    while count_said(lines, said) == before and time.monotonic() < deadline:
+        time.sleep(0.05)
+    set_pad(page, buttons={button: 0.0})
+    found = [line for _, line in list(lines) if said in line]
+    assert len(found) == before + 1, "\n".join(line for _, line in lines)
+    time.sleep(0.3)
+    return found[-1]
+
+
+# The push moves the hand from here (s of simulated time): after the page
+# has loaded on a slow machine.
+PUSHED_AT_S = 12.0
+
+
 def test_poses_taught_from_the_page_button_and_the_pad(tmp_path, page):
     scenario = tmp_path / "guide.yaml"
-    scenario.write_text(GUIDED + """
-duration: 14.0
+    scenario.write_text(GUIDED + f"""
+duration: 60.0
 pushes:
-- {t0_s: 1.0, duration_s: 2.0, force_n: [10, 0, 0]}
+- {{t0_s: {PUSHED_AT_S}, duration_s: 2.0, force_n: [10, 0, 0]}}
 """)
     taught = tmp_path / "taught.yaml"
     process, lines = start_run(["sim", scenario, "--rate", "1", "--teach",
@@ -76,38 +100,34 @@ pushes:
         url = wait_for(lines, "Meshcat: ", 120).split("Meshcat: ")[1]
         page.goto(url)
         wait_for(lines, "sim: running", 120)
-        running = time.monotonic()
         page.get_by_text(RECORD_BUTTON).wait_for(timeout=60_000)
         opener = page.get_by_text("Open Controls")
         if opener.is_visible():
             opener.click()
         # Pose 1, the start, from the page's button.
         page.get_by_text(RECORD_BUTTON).click()
-        wait_for(lines, "taught pose 1:", 30)
-        # Pose 2 after the push (1 to 3 s of simulated time, which a busy
-        # machine runs slower than the wall's), from the pad's A; X drops
-        # it, A takes it again.
+        first = wait_for(lines, "taught pose 1:", 30)
+        assert said_time(first) < PUSHED_AT_S, first
+        # Pose 2 from the pad's A once the push is over; taken too early,
+        # X drops it and A takes it again.
         connect_pad(page)
-        time.sleep(max(0.0, running + 8.0 - time.monotonic()))
-        for button, said in ((PAD_RECORD, "taught pose 2:"),
-                             (PAD_DROP, "dropped taught pose 2"),
-                             (PAD_RECORD, "taught pose 2:")):
-            before = count_said(lines, said)
-            set_pad(page, buttons={button: 1.0})
-            deadline = time.monotonic() + 30
-            while count_said(lines, said) == before and \
-                    time.monotonic() < deadline:
-                time.sleep(0.05)
-            set_pad(page, buttons={button: 0.0})
-            assert count_said(lines, said) == before + 1, "\n".join(
-                line for _, line in lines)
-            time.sleep(0.5)
+        for _ in range(120):
+            line = press(page, lines, PAD_RECORD, "taught pose 2:")
+            if said_time(line) > PUSHED_AT_S + 2.5:
+                break
+            press(page, lines, PAD_DROP, "dropped taught pose 2")
+            time.sleep(1.0)
+        assert said_time(line) > PUSHED_AT_S + 2.5
+        # Pose 1 came before the push: A's first pose 2 too, and X dropped
+        # it.
+        assert count_said(lines, "dropped taught pose 2") >= 1
         # Drawn in the page as they were taught.
         deadline = time.monotonic() + 30
         while page.evaluate(TAUGHT_POSES_JS) != ["1", "2"] and \
                 time.monotonic() < deadline:
             time.sleep(0.2)
         assert page.evaluate(TAUGHT_POSES_JS) == ["1", "2"]
+        process.send_signal(signal.SIGINT)  # ends the run, writing the file
         assert process.wait(timeout=120) == 0
     finally:
         process.kill()
