@@ -22,8 +22,14 @@ step of:
       (drake_collision_diffik.py: one QP per step, in C++);
 
 then the same figure with the dynamic arm, with the Meshcat display on and
-with jinv keeping to the joint limits, and prints the table and the ratios
-a/b, a/c, d/a and d/e.
+with jinv keeping to the joint limits, and
+
+  (i) the figure replaying a taught path (a !Path target: a loop of 120
+      poses around the start, 6 s, the hand led along it);
+  (j) Drake's DifferentialInverseKinematicsIntegrator following the same
+      path (the same path system, without the lead, as its desired pose);
+
+and prints the table and the ratios a/b, a/c, d/a, d/e and i/j.
 """
 
 import argparse
@@ -31,7 +37,10 @@ import platform
 import statistics
 import time
 
+import numpy as np
+
 from pydrake.common.value import AbstractValue
+from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.multibody.inverse_kinematics import (
     DifferentialInverseKinematicsIntegrator,
     DifferentialInverseKinematicsParameters)
@@ -41,9 +50,11 @@ from pydrake.systems.primitives import ConstantValueSource
 
 from pa10drake.pa10 import (
     FLANGE_FRAME_NAME, POSITION_LIMITS, VELOCITY_LIMITS, MakePa10Plant)
+from pa10drake.frames import frame_from_transform, transform_from_frame
 from pa10drake.scenario import (
-    DynamicArm, JointLimits, KinematicArm, LoadScenario, Pose)
-from pa10drake.station import MakeRmrcDiagram
+    DynamicArm, JointLimits, KinematicArm, LoadScenario, Path, Pose)
+from pa10drake.station import MakeRmrcDiagram, StartHandFrame
+from pa10drake.teach.path_target import PathTarget
 
 from drake_collision_diffik import (
     GUARD_OBSTACLES, MakeDrakeCollisionDiffIk, silenced_solver_output)
@@ -87,6 +98,71 @@ def make_drake_diff_ik():
     target = builder.AddSystem(ConstantValueSource(AbstractValue.Make(
         scenario.target.poses[0].transform())))
     builder.Connect(target.get_output_port(),
+                    integrator.GetInputPort("X_AE_desired"))
+    diagram = builder.Build()
+
+    def make_context():
+        context = diagram.CreateDefaultContext()
+        integrator.SetPositions(
+            integrator.GetMyMutableContextFromRoot(context),
+            scenario.initial_positions())
+        return context
+
+    return diagram, make_context
+
+
+def path_scenario():
+    """figure_scenario's, its target a !Path: a loop of 120 poses around the
+    start's hand pose (100 mm across, the yaw swinging 10°), 6 s."""
+    scenario = figure_scenario()
+    X = StartHandFrame(scenario)
+    p0 = X.translation() * 1000.0
+    rpy0 = np.rad2deg(RollPitchYaw(X.rotation()).vector())
+    angles = np.linspace(0.0, 2 * np.pi, 121)
+    scenario.target = Path(poses=[Pose(
+        xyz_mm=(p0 + [50 * np.sin(a), 50 * (1 - np.cos(a)),
+                      15 * np.sin(2 * a)]).tolist(),
+        rpy_deg=(rpy0 + [0.0, 0.0, 10.0 * np.sin(a)]).tolist())
+        for a in angles], times_s=np.linspace(0.0, 6.0, 121).tolist())
+    return scenario
+
+
+def make_path_figure():
+    return MakeRmrcDiagram(path_scenario())
+
+
+class FrameToPose(LeafSystem):
+    """A 12-value frame (mm) as the RigidTransform DiffIK takes."""
+
+    def __init__(self):
+        super().__init__()
+        self._frame = self.DeclareVectorInputPort("frame", 12)
+        self.DeclareAbstractOutputPort(
+            "X", lambda: AbstractValue.Make(RigidTransform()), self._calc)
+
+    def _calc(self, context, output):
+        output.set_value(transform_from_frame(self._frame.Eval(context)))
+
+
+def make_drake_diff_ik_on_path():
+    scenario = path_scenario()
+    target = scenario.target
+    frames = [frame_from_transform(pose.transform()) for pose in target.poses]
+    plant = MakePa10Plant()
+    params = DifferentialInverseKinematicsParameters(7, 7)
+    params.set_joint_velocity_limits((-VELOCITY_LIMITS, VELOCITY_LIMITS))
+    params.set_joint_position_limits((-POSITION_LIMITS, POSITION_LIMITS))
+    params.set_nominal_joint_position(scenario.initial_positions())
+    builder = DiagramBuilder()
+    integrator = builder.AddSystem(DifferentialInverseKinematicsIntegrator(
+        plant, plant.world_frame(), plant.GetFrameByName(FLANGE_FRAME_NAME),
+        STEP, params))
+    # DiffIK tracks the pose it is given: the path without frm_ctrl's lead.
+    path = builder.AddSystem(PathTarget(frames, target.times_s, k_pv=1e-12,
+                                        period=STEP))
+    pose = builder.AddSystem(FrameToPose())
+    builder.Connect(path.GetOutputPort("frame"), pose.GetInputPort("frame"))
+    builder.Connect(pose.GetOutputPort("X"),
                     integrator.GetInputPort("X_AE_desired"))
     diagram = builder.Build()
 
@@ -181,6 +257,12 @@ def main():
             displayed, args.steps)
         cases["figure, kinematic + joint limits"] = lambda: per_step_us(
             limited, args.steps)
+    path_figure = make_path_figure()
+    path_diff_ik, path_diff_ik_context = make_drake_diff_ik_on_path()
+    cases["(i) figure on a taught path"] = lambda: per_step_us(
+        path_figure, args.steps)
+    cases["(j) Drake DiffIK on the path"] = lambda: per_step_us(
+        path_diff_ik, args.steps, path_diff_ik_context)
     samples = {name: [] for name in cases}
     with silenced_solver_output():  # OSQP prints on every solve
         for name, run in cases.items():  # warm-up
@@ -206,6 +288,9 @@ def main():
     print(f"ratio d/a (guarded / unguarded figure): {d / a:.2f}")
     print(f"ratio d/e (guarded figure / Drake DiffIK + collision): "
           f"{d / e:.2f}")
+    i = median["(i) figure on a taught path"]
+    j = median["(j) Drake DiffIK on the path"]
+    print(f"ratio i/j (figure / Drake DiffIK, both on the path): {i / j:.2f}")
 
 
 if __name__ == "__main__":

@@ -79,7 +79,8 @@ class PathTarget(LeafSystem):
     on the path instead of k_pv·v behind it. With ``phase`` (force_ctrl's)
     the time along the path runs only once the phase has read RUNNING for
     ``settle_s`` and pauses while it reads anything else, as the press
-    does. The progress is discrete state, updated every ``period``.
+    does. The progress and the frame are discrete state, updated every
+    ``period``.
     """
 
     def __init__(self, frames, times, *, k_pv=1.0, settle_s=0.0,
@@ -111,12 +112,14 @@ class PathTarget(LeafSystem):
         self._starts = np.array([segment[0] for segment in self._segments])
         self._state_index = self.DeclareDiscreteState(BasicVector(
             np.zeros(4)))
+        # The target is a state group of its own, set with the progress: a
+        # state output port, no calculation per step.
+        self._frame_index = self.DeclareDiscreteState(BasicVector(
+            frames[0]))
         self._state = self.DeclareVectorInputPort("state", 1)
         self._phase = self.DeclareVectorInputPort("phase", 1)
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._advance)
-        self.DeclareVectorOutputPort(
-            "frame", 12, self._calc_frame,
-            prerequisites_of_calc={self.xd_ticket()})
+        self.DeclareStateOutputPort("frame", self._frame_index)
 
     @staticmethod
     def _segments_of(frames, times):
@@ -174,11 +177,12 @@ class PathTarget(LeafSystem):
         x[_ADVANCING] = float(x[_STARTED] and pressing and x[_TAU] < end)
         if x[_ADVANCING]:
             x[_TAU] = min(x[_TAU] + self._period, end)
+        self._set_frame(x, discrete_state.get_mutable_value(
+            self._frame_index))
         return EventStatus.Succeeded()
 
-    def _calc_frame(self, context, output):
-        x = context.get_discrete_state(self._state_index).get_value()
-        frame = output.get_mutable_value()
+    def _set_frame(self, x, frame):
+        """The target at the progress ``x`` into ``frame``."""
         if not self._segments or x[_TAU] >= self._times[-1]:
             frame[:] = self._frames[-1 if x[_STARTED] else 0]
             return
