@@ -1,6 +1,7 @@
 """The ``pa10drake`` command."""
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -212,6 +213,11 @@ def _execute(args, scenario, *, command) -> int:
     from pa10drake.terminal import TerminalCommands
 
     hardware = isinstance(scenario.arm, HardwareArm)
+    if args.teach is not None:
+        folder = os.path.dirname(os.path.abspath(args.teach))
+        if not (os.path.isdir(folder) and os.access(folder, os.W_OK)):
+            raise ValueError(f"--teach {args.teach}: cannot write there (no "
+                             f"such folder, or not writable)")
     meshcat = _start_meshcat(scenario, args)
     want_log = args.log is not None or getattr(args, "plot", None) is not None
     build = BuildRmrcDiagram(scenario, meshcat, log=want_log,

@@ -335,6 +335,15 @@ def test_a_bad_path_is_refused_naming_the_field(target, refused):
     assert refused in result.stderr, result.stderr
 
 
+def test_a_teach_file_that_cannot_be_written_is_refused_before_the_run():
+    result = subprocess.run(
+        PA10DRAKE + ["sim", "--no-meshcat", "--teach", "/no/such/dir/t.yaml"],
+        capture_output=True, text=True, timeout=120, cwd=REPO)
+    assert result.returncode == 2
+    assert "--teach /no/such/dir/t.yaml: cannot write there" in result.stderr
+    assert "running" not in result.stderr
+
+
 def test_teach_settings_are_checked():
     result = subprocess.run(
         PA10DRAKE + ["sim", "--no-meshcat", "--teach", "/dev/null",
