@@ -37,3 +37,15 @@ def test_two_bases_reach_the_same_world_pose():
     assert len(errors) == 2 and max(errors) < 1.0
     angles = re.findall(r"joint angles \(deg\) (.*)", result.stdout)
     assert angles[0] != angles[1]
+
+
+def test_teach_and_replay_follows_the_taught_path(tmp_path):
+    out = tmp_path / "taught.yaml"
+    result = run("teach_and_replay.py", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    assert len(re.findall(r"taught pose \d: ", result.stdout)) == 3
+    distance, end = map(float, re.search(
+        r"at most ([\d.]+) mm from the taught path, ([\d.]+) mm from its "
+        r"end", result.stdout).groups())
+    assert distance < 2.0 and end < 1.0
+    assert out.read_text().startswith("# taught by")
