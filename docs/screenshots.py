@@ -148,7 +148,7 @@ def teach_path(browser, out):
         controls.check(t)
         if any(abs(t - pause) < 0.025 for pause in (0.3, 2.0, 3.7, 5.6)):
             controls.record(t)
-    controls.Finish(context.get_time())
+    controls.Finish()
     page.get_by_text("Open Controls").click()
     run_for(simulator, 0.5)
     page.screenshot(path=str(out))

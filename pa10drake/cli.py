@@ -264,18 +264,21 @@ def _execute(args, scenario, *, command) -> int:
         events.append(TerminalCommands(commands))
 
     start = time.monotonic()
-    with _StopRequest() as stop:
-        print(f"{command}: running {scenario.duration:g} s; Ctrl-C ends the "
-              f"run, keeping its log", file=sys.stderr, flush=True)
-        _run(simulator, scenario, move, move_context, events,
-             drop_lag=_teleoperated(scenario) and not hardware, stop=stop)
-        if isinstance(scenario.force_task, PressAndSlide):
-            Retract(simulator, build, context, scenario, events)
-        if hardware:
-            _send_zero(build, context, scenario)
-    if teaching is not None:
-        _write_taught(args, scenario, teaching.Finish(context.get_time()),
-                      command)
+    try:
+        with _StopRequest() as stop:
+            print(f"{command}: running {scenario.duration:g} s; Ctrl-C ends "
+                  f"the run, keeping its log", file=sys.stderr, flush=True)
+            _run(simulator, scenario, move, move_context, events,
+                 drop_lag=_teleoperated(scenario) and not hardware, stop=stop)
+            if isinstance(scenario.force_task, PressAndSlide):
+                Retract(simulator, build, context, scenario, events)
+            if hardware:
+                _send_zero(build, context, scenario)
+    finally:
+        # What was taught is kept even when the run fails or is quit.
+        if teaching is not None:
+            _write_taught(args, scenario, teaching.Finish(), command,
+                          failed=sys.exc_info()[0] is not None)
     wall = time.monotonic() - start
     simulated = context.get_time()
     print(f"{command}: {simulated:.1f} s in {wall:.1f} s "
@@ -298,8 +301,9 @@ def _execute(args, scenario, *, command) -> int:
     return 0
 
 
-def _write_taught(args, scenario, record, command):
-    """--teach's file: the scenario that replays what was taught."""
+def _write_taught(args, scenario, record, command, failed=False):
+    """--teach's file: the scenario that replays what was taught (up to
+    where the run failed or was quit, when ``failed``)."""
     from pa10drake.teach.taught_scenario import (
         TaughtScenario, WriteTaughtScenario)
     taught, words = TaughtScenario(scenario, record)
@@ -311,7 +315,9 @@ def _write_taught(args, scenario, record, command):
         taught.arm = args.taught_arm  # the scenario file's, not hw's
     header = (f"Taught with `pa10drake {command} "
               f"{args.scenario or '(default)'} --teach {args.teach}` on "
-              f"{time.strftime('%Y-%m-%d %H:%M')}: {words}.\n"
+              f"{time.strftime('%Y-%m-%d %H:%M')}: {words}"
+              + (" (the run ended early: what was taught up to then)"
+                 if failed else "") + ".\n"
               f"Replay: pa10drake sim {args.teach} (or hw).")
     WriteTaughtScenario(args.teach, taught, header)
     print(f"taught: {words}; written to {args.teach} (replay: pa10drake sim "
@@ -352,10 +358,11 @@ def _target_poses(build, context) -> dict:
     from pa10drake.rmrc import MoveCommand
     from pa10drake.teach.path_target import PathTarget
     move = build.systems.move
+    move_context = move.GetMyContextFromRoot(context)
     if isinstance(move, PathTarget):
-        return dict(taught=move.frames(), taught_path=True)
+        return dict(taught=move.path(move_context).frames, taught_path=True)
     if isinstance(move, MoveCommand):
-        return dict(taught=move.waypoints(move.GetMyContextFromRoot(context)))
+        return dict(taught=move.waypoints(move_context))
     return {}
 
 

@@ -1,4 +1,5 @@
-"""The numeric parameters of the compiled systems, one table each.
+"""The numeric parameters of the compiled systems (and of path, whose step
+is Python), one table each.
 
 A compiled system (frm_ctrl, ft_cond, force_ctrl) keeps its parameters in
 one numeric parameter vector of the Context, which its C step reads. Each

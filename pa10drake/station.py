@@ -270,7 +270,8 @@ def _add_target(builder, config, scenario, model, meshcat) -> TargetPorts:
     if isinstance(config, Path):
         path = builder.AddSystem(_path_target(config, scenario, task))
         return TargetPorts(path, path.GetOutputPort("frame"),
-                           path.GetInputPort("state"))
+                           path.GetInputPort("state"),
+                           path.GetInputPort("cur_frm"))
     if isinstance(task, PressAndSlide):
         if not isinstance(config, Waypoints):
             raise ValueError(f"scenario: target: !{type(config).__name__} "
@@ -325,9 +326,14 @@ def _path_target(config, scenario, task) -> PathTarget:
         times = PathTimes(frames, times=times, speed_mm_s=speed,
                           k_pr=params.k_pr, v_m=params.v_m)
         pressing = isinstance(task, PressAndSlide)
-        return PathTarget(frames, times, k_pv=params.k_pv,
-                          settle_s=task.settle_s if pressing else 0.0,
-                          period=scenario.time_step)
+        # The path waits for the hand on the axes frm_ctrl drives.
+        arrival = _arrival(scenario)
+        return PathTarget(
+            frames, times, k_pv=params.k_pv, k_pr=params.k_pr,
+            follow_weights=arrival.get("arrival_weights", np.ones(6)),
+            follow_frame=arrival.get("arrival_frame", "world"),
+            settle_s=task.settle_s if pressing else 0.0,
+            period=scenario.time_step)
 
 
 def _slider_ranges(scenario, model) -> list:
@@ -613,6 +619,11 @@ def _add_teach_recorder(builder, systems, scenario) -> TeachRecorder:
     the scenario's ``teach`` settings."""
     settings = scenario.teach
     with ScenarioField("teach"):
+        if settings is not None and settings.path_every_mm is None and \
+                settings.path_every_deg is None:
+            raise ValueError("path_every_mm or path_every_deg must be set "
+                             "to record a path (or teach: null, for the "
+                             "poses asked for only)")
         recorder = builder.AddSystem(TeachRecorder(
             path_every_mm=None if settings is None else settings.path_every_mm,
             path_every_deg=None if settings is None

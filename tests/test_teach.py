@@ -148,11 +148,22 @@ def test_scripted_pushes_teach_a_path_the_kinematic_arm_replays(tmp_path):
     print(f"speed shown {shown:.1f} mm/s, replayed {replayed:.1f} mm/s")
     assert replayed <= shown * 1.02
     assert (tmp_path / "replay.png").stat().st_size > 10_000
+    # A pose the guard would not allow (a ball on the path where it is
+    # furthest from the start) is named when the replay reaches for it.
+    far = points[np.argmax(np.linalg.norm(points - points[0], axis=1))]
+    ball = (f"{{obstacles: [{{name: ball, shape: !Sphere {{radius_mm: 30}}, "
+            f"pose: {{xyz_mm: {far.tolist()}}}}}], arm: !KinematicArm {{}}}}")
+    held = run("sim", taught, "--no-meshcat", "--scenario-text", ball)
+    said = [line for line in held.splitlines() if "collision guard" in line]
+    print("\n".join(said))
+    assert any("obstacle 'ball'" in line and "on the way to path pose " in
+               line for line in said)
     # The page draws the path as a line, its ends as triads.
     meshcat = Meshcat()
     BuildRmrcDiagram(LoadScenario(taught, text=KINEMATIC), meshcat)
-    assert meshcat.HasPath("/taught/path")
-    assert meshcat.HasPath("/taught/poses/1")
+    assert meshcat.HasPath("/target_poses/path/1")
+    assert meshcat.HasPath(f"/target_poses/path/{len(poses) - 1}")
+    assert meshcat.HasPath("/target_poses/poses/2")
 
 
 def read_lines(stream, lines):
@@ -236,16 +247,6 @@ pushes:
               f"{turned:.3f} deg at t = {log['t'][k]:.2f} s")
         assert error[k] < 1.0 and turned < 0.5
         k_last = k
-    # A pose the guard would not allow (a ball where pose 2 was) is named
-    # when the replay reaches for it.
-    ball = (f"{{obstacles: [{{name: ball, shape: !Sphere {{radius_mm: 30}}, "
-            f"pose: {{xyz_mm: {poses[1].xyz_mm}}}}}], arm: !KinematicArm {{}}}}")
-    held = run("sim", taught, "--no-meshcat", "--duration", "12",
-               "--scenario-text", ball)
-    said = [line for line in held.splitlines() if "collision guard" in line]
-    print("\n".join(said))
-    assert any("obstacle 'ball'" in line and "on the way to waypoint 2/3"
-               in line for line in said)
     # No faster than the hand was shown.
     assert replay.frm_ctrl.v_m <= 200.0
     shown = replay.frm_ctrl.v_m

@@ -24,12 +24,17 @@ from pa10drake.teach.teach_controls import (
 REPO = Path(__file__).resolve().parent.parent
 PA10DRAKE = [sys.executable, "-m", "pa10drake.cli"]
 
-# The page's tree: the taught poses' triads, by number.
-TAUGHT_POSES_JS = """() => {
-  const node = viewer.scene_tree.children['taught'];
+# The page's tree: the triads of the poses being taught (``taught``) or of
+# a replay's target (``target_poses``), by number.
+POSES_JS = """(root) => {
+  const node = viewer.scene_tree.children[root];
   if (!node || !node.children['poses']) return [];
   return Object.keys(node.children['poses'].children).sort();
 }"""
+
+
+def drawn(page, root):
+    return page.evaluate(POSES_JS, root)
 
 
 @pytest.fixture
@@ -123,10 +128,10 @@ pushes:
         assert count_said(lines, "dropped taught pose 2") >= 1
         # Drawn in the page as they were taught.
         deadline = time.monotonic() + 30
-        while page.evaluate(TAUGHT_POSES_JS) != ["1", "2"] and \
+        while drawn(page, "taught") != ["1", "2"] and \
                 time.monotonic() < deadline:
             time.sleep(0.2)
-        assert page.evaluate(TAUGHT_POSES_JS) == ["1", "2"]
+        assert drawn(page, "taught") == ["1", "2"]
         process.send_signal(signal.SIGINT)  # ends the run, writing the file
         assert process.wait(timeout=120) == 0
     finally:
@@ -148,10 +153,10 @@ pushes:
         url = wait_for(lines, "Meshcat: ", 120).split("Meshcat: ")[1]
         page.goto(url)
         deadline = time.monotonic() + 60
-        while page.evaluate(TAUGHT_POSES_JS) != ["1", "2"] and \
+        while drawn(page, "target_poses") != ["1", "2"] and \
                 time.monotonic() < deadline:
             time.sleep(0.2)
-        assert page.evaluate(TAUGHT_POSES_JS) == ["1", "2"]
+        assert drawn(page, "target_poses") == ["1", "2"]
         assert process.wait(timeout=120) == 0
     finally:
         process.kill()

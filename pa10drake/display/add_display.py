@@ -53,7 +53,8 @@ def _draw_target_poses(systems, scenario, meshcat):
     replay's taught ones among them)."""
     move = systems.move
     if isinstance(move, PathTarget):
-        DrawTargetPoses(meshcat, move.frames(), path=True)
+        DrawTargetPoses(meshcat, move.path(move.CreateDefaultContext())
+                        .frames, path=True)
     elif isinstance(move, MoveCommand) and isinstance(
             scenario.target, Waypoints) and scenario.target.poses:
         DrawTargetPoses(meshcat, move.waypoints(move.CreateDefaultContext()),

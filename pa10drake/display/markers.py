@@ -36,7 +36,7 @@ def AddTriad(meshcat, path, *, length=0.1, radius=0.004, opacity=1.0):
             X.rotation(), X.translation() * length))
 
 
-def _rod(a, b) -> tuple[RigidTransform, float]:
+def RodPose(a, b) -> tuple[RigidTransform, float]:
     """The pose and length of a rod (along its z) from a to b."""
     length = np.linalg.norm(b - a)
     R = (RotationMatrix.MakeFromOneVector((b - a) / length, 2)
@@ -165,7 +165,7 @@ class Pa10Markers(LeafSystem):
             for end, point in zip("ab", ends):
                 self._meshcat.SetTransform(f"{path}/{end}",
                                            RigidTransform(point), t)
-            X_WR, length = _rod(*ends)
+            X_WR, length = RodPose(*ends)
             self._meshcat.SetTransform(f"{path}/rod", X_WR, t)
             self._meshcat.SetProperty(f"{path}/rod/bar", "scale",
                                       [1.0, 1.0, length], t)

@@ -103,12 +103,12 @@ def _shown_times(path, peak_speed, k_pr) -> np.ndarray:
 
 def _replay_duration(frames, scenario, dwell) -> float:
     """Time enough (s) for frm_ctrl to reach each of ``frames`` in turn
-    from the start: the travel at v_m, the exponential approach to its
-    tolerance, the dwell, and two seconds."""
+    from the taught start: per step of frm_ctrl's combined length d, the
+    travel at v_m, the exponential approach to its tolerance, the dwell;
+    and two seconds."""
     params = scenario.frm_ctrl
     total = 2.0
-    for a, b in zip(frames[:-1], frames[1:]):
-        d = float(np.linalg.norm(b[9:] - a[9:]))
+    for d in CombinedLengths(frames, params.k_pr):
         total += d / params.v_m + params.k_pv * np.log(
             max(d, params.tolerance) / (0.5 * params.tolerance)) + dwell
     return float(np.ceil(total))
@@ -172,8 +172,8 @@ def TaughtScenario(scenario: Scenario, record, *, contact_n=None):
     taught.frm_ctrl = dataclasses.replace(
         scenario.frm_ctrl, v_m=round(min(scenario.frm_ctrl.v_m,
                                          float(np.ceil(shown))), 1))
-    frames = [start.frame] + [pose.frame for pose in poses] if start \
-        else [pose.frame for pose in poses]
+    frames = ([start.frame] if start is not None else []) + \
+        [pose.frame for pose in poses]
     taught.duration = _replay_duration(frames, taught, waypoints.dwell_time)
     return taught, (f"{len(poses)} poses, no faster than "
                     f"{taught.frm_ctrl.v_m:g} mm/s")

@@ -49,6 +49,8 @@ class TeachControls:
                 meshcat.AddButton(name)
 
     def commands(self) -> dict:
+        """The terminal's lines for TerminalCommands: Enter records a pose,
+        ``undo`` drops the last."""
         return {"": ("records the hand's pose", self.record),
                 "undo": ("drops the last pose recorded", self.drop)}
 
@@ -72,6 +74,10 @@ class TeachControls:
         if self._meshcat is not None:
             DeleteTaughtPose(self._meshcat, number)
             self._set_label(f"dropped taught pose {number}")
+            # The path lost the pose too: drawn anew.
+            path = self._recorder.record(self._context).path
+            self._path_drawn = (DrawTaughtPath(
+                self._meshcat, [pose.frame for pose in path]), t)
 
     def _set_label(self, label):
         if self._label is not None:
@@ -80,6 +86,8 @@ class TeachControls:
         self._label = label
 
     def check(self, t):
+        """Takes the page's and the pad's presses since the last check; says
+        when the path starts; extends the page's line of the path."""
         if self._meshcat is not None:
             for name, action in ((RECORD_BUTTON, self.record),
                                  (DROP_BUTTON, self.drop)):
@@ -117,8 +125,9 @@ class TeachControls:
             self._path_drawn = (DrawTaughtPath(
                 self._meshcat, [pose.frame for pose in path], drawn), t)
 
-    def Finish(self, t):
-        """Ends the path; draws it whole."""
+    def Finish(self):
+        """Ends the path (TeachRecorder.Finish), draws it whole and returns
+        the record."""
         record = self._recorder.Finish(self._context)
         if self._meshcat is not None:
             DrawTaughtPath(self._meshcat, [pose.frame for pose in record.path],

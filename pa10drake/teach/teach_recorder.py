@@ -6,9 +6,10 @@ import dataclasses
 import numpy as np
 
 from pydrake.common.value import AbstractValue
-from pydrake.systems.framework import EventStatus, LeafSystem
+from pydrake.systems.framework import BasicVector, EventStatus, LeafSystem
 
 from pa10drake.frames import IDENTITY_FRAME, validate_frame
+from pa10drake.parameter_table import Parameter, ParameterTable
 
 # The hand counts as moving once it is this far (mm) or turned this much
 # (deg) from where it rested: the path starts there.
@@ -19,17 +20,28 @@ SPEED_SMOOTHING_S = 0.1
 # Slower than this (mm/s, frm_ctrl's combined measure) the hand is at rest.
 RESTING_MM_S = 1.0
 
+PARAMETERS = ParameterTable("teach", "TR", [
+    # a path pose each this far or this much turn (inf: not that measure)
+    Parameter("path_every_mm", "mm", np.inf, "> 0"),
+    Parameter("path_every_deg", "deg", np.inf, "> 0"),
+    Parameter("k_pr", "mm", 200.0, "> 0"),  # frm_ctrl's radian length
+    # the tool frame's rotation in the flange (sensor) frame, row-major
+    Parameter("tool_rotation", "", tuple(np.eye(3).reshape(-1)), "", size=9),
+])
+
 
 @dataclasses.dataclass(frozen=True)
 class TaughtPose:
     """A recorded pose: at time ``t`` (s), the tool frame (12, world, mm),
     the joint angles (7, rad) and the external force on the tool (3, world,
     N; None without the wrist sensor): on the path its mean since the
-    path's previous pose, else the reading then."""
+    path's previous pose, else the reading then. ``asked``: a pose asked
+    for (RecordPose), not one of the path's own."""
     t: float
     frame: np.ndarray
     th: np.ndarray
     force: np.ndarray | None
+    asked: bool = False
 
 
 def _turn_deg(a, b) -> float:
@@ -50,6 +62,7 @@ class TeachRecord:
         self.rest = None  # where the hand rested before its first motion
         self.previous = None  # the last update's
         self.last_moving = None  # the last update's while the hand moved
+        self.moving = False  # in the last update
         self.smoothed_speed = 0.0  # mm/s, frm_ctrl's combined measure
         self.peak_speed = 0.0
         self.force_sum = np.zeros(3)  # N·s since the last path pose
@@ -79,8 +92,9 @@ class TeachRecorder(LeafSystem):
     pose (``tool``, the tool frame in the flange frame, turns it). Every
     ``period`` an update records, with ``path_every_mm`` or
     ``path_every_deg`` (None: not that measure), a path pose each time the
-    hand has travelled that far or turned that much since the last, from
-    the pose it rested at before it first moved; and the peak of the hand's
+    hand has travelled that far or turned that much since the last, and
+    where it comes to rest and moves off again, from the pose it rested at
+    before it first moved; and the peak of the hand's
     speed (frm_ctrl's measure: sqrt(v² + (k_pr ω)²), smoothed over 0.1 s).
     ``RecordPose`` records the hand's pose now, ``DropLastPose`` forgets
     the last; ``Finish`` ends the path where the hand last moved. All of it
@@ -98,14 +112,17 @@ class TeachRecorder(LeafSystem):
                                  f"{value}")
         if not (np.isfinite(period) and period > 0):
             raise ValueError(f"teach: period must be > 0, got {period}")
-        self._every_mm = np.inf if path_every_mm is None else path_every_mm
-        self._every_deg = np.inf if path_every_deg is None else \
-            path_every_deg
         self._records_path = path_every_mm is not None or \
             path_every_deg is not None
-        self._R_FT = validate_frame(tool, "teach: tool")[:9].reshape(3, 3)
-        self._k_pr = float(k_pr)
         self._period = float(period)
+        self._params_index = self.DeclareNumericParameter(BasicVector(
+            PARAMETERS.vector(
+                path_every_mm=np.inf if path_every_mm is None
+                else path_every_mm,
+                path_every_deg=np.inf if path_every_deg is None
+                else path_every_deg,
+                k_pr=PARAMETERS.check("k_pr", k_pr),
+                tool_rotation=validate_frame(tool, "teach: tool")[:9])))
         self._frame = self.DeclareVectorInputPort("frame", 12)
         self._th = self.DeclareVectorInputPort("th", 7)
         self._wrench = self.DeclareVectorInputPort("wrench", 6)
@@ -125,11 +142,16 @@ class TeachRecorder(LeafSystem):
         return context.get_mutable_abstract_state(
             self._record_index).get_mutable_value()
 
+    def _params(self, context) -> dict:
+        return PARAMETERS.read(context.get_numeric_parameter(
+            self._params_index).get_value())
+
     def _now(self, context) -> TaughtPose:
         frame = self._frame.Eval(context).copy()
         force = None
         if self._wrench.HasValue(context):
-            R_WF = frame[:9].reshape(3, 3) @ self._R_FT.T
+            R_FT = self._params(context)["tool_rotation"].reshape(3, 3)
+            R_WF = frame[:9].reshape(3, 3) @ R_FT.T
             force = R_WF @ self._wrench.Eval(context)[:3]
         return TaughtPose(context.get_time(), frame,
                           self._th.Eval(context).copy(), force)
@@ -138,7 +160,7 @@ class TeachRecorder(LeafSystem):
         """Records the hand's pose now (also on the path, once it moves);
         returns its number (from 1) and the pose."""
         record = self._mutable_record(context)
-        pose = self._now(context)
+        pose = dataclasses.replace(self._now(context), asked=True)
         record.poses.append(pose)
         if record.path and pose.t > record.path[-1].t:
             record.path.append(self._with_mean_force(record, pose))
@@ -151,7 +173,8 @@ class TeachRecorder(LeafSystem):
         if not record.poses:
             return None
         pose = record.poses.pop()
-        record.path = [p for p in record.path if p.t != pose.t]
+        record.path = [p for p in record.path
+                       if not (p.asked and p.t == pose.t)]
         return len(record.poses) + 1, pose
 
     def Finish(self, context) -> TeachRecord:
@@ -169,20 +192,22 @@ class TeachRecorder(LeafSystem):
     def _update(self, context, state):
         record = state.get_mutable_abstract_state(
             self._record_index).get_mutable_value()
+        params = self._params(context)
         now = self._now(context)
         previous = record.previous
         record.previous = now
         if previous is None:
             record.rest = now
             return EventStatus.Succeeded()
-        step = np.hypot(np.linalg.norm(now.frame[9:] - previous.frame[9:]),
-                        self._k_pr * np.deg2rad(_turn_deg(previous.frame,
-                                                          now.frame)))
-        share = min(self._period / SPEED_SMOOTHING_S, 1.0)
-        record.smoothed_speed += share * (step / self._period -
-                                          record.smoothed_speed)
+        travel = np.hypot(
+            np.linalg.norm(now.frame[9:] - previous.frame[9:]),
+            params["k_pr"] * np.deg2rad(_turn_deg(previous.frame, now.frame)))
+        speed = travel / self._period
+        smoothing = min(self._period / SPEED_SMOOTHING_S, 1.0)
+        record.smoothed_speed += smoothing * (speed - record.smoothed_speed)
         record.peak_speed = max(record.peak_speed, record.smoothed_speed)
-        if step / self._period > RESTING_MM_S:
+        was_moving, record.moving = record.moving, speed > RESTING_MM_S
+        if record.moving:
             record.last_moving = now
         if not self._records_path:
             return EventStatus.Succeeded()
@@ -197,8 +222,13 @@ class TeachRecorder(LeafSystem):
             record.force_sum = record.force_sum + now.force * self._period
             record.force_time += self._period
         last = record.path[-1]
-        if np.linalg.norm(now.frame[9:] - last.frame[9:]) >= self._every_mm \
-                or _turn_deg(last.frame, now.frame) >= self._every_deg:
+        if record.moving != was_moving and previous.t > last.t:
+            # Where the hand came to rest, and where it moved off again: a
+            # pause is a pause in the replay.
+            record.path.append(self._with_mean_force(record, previous))
+        elif np.linalg.norm(now.frame[9:] - last.frame[9:]) >= \
+                params["path_every_mm"] or \
+                _turn_deg(last.frame, now.frame) >= params["path_every_deg"]:
             record.path.append(self._with_mean_force(record, now))
         return EventStatus.Succeeded()
 
