@@ -89,15 +89,16 @@ def FindContact(path, contact_n) -> ContactPart | None:
     return ContactPart(first, last, name, float(abs(mean[axis])))
 
 
-def _shown_times(path, peak_speed, k_pr) -> np.ndarray:
+def _shown_times(path, peak_speed) -> np.ndarray:
     """The path's times from its first pose (s): as taught, each step
-    slowed to the hand's peak speed (smoothed over 0.1 s) where it was
-    faster: a jolt of the arm under a sudden push is not a speed the person
-    showed."""
-    frames = [pose.frame for pose in path]
+    slowed to the tool point's peak speed (averaged over 0.25 s) where it
+    was faster: a jolt of the arm under a sudden push is not a speed the
+    person showed."""
+    points = np.array([pose.frame[9:] for pose in path])
     steps = np.diff([pose.t for pose in path])
     if peak_speed > 0:
-        steps = np.maximum(steps, CombinedLengths(frames, k_pr) / peak_speed)
+        steps = np.maximum(steps, np.linalg.norm(np.diff(points, axis=0),
+                                                 axis=1) / peak_speed)
     return np.r_[0.0, np.cumsum(steps)]
 
 
@@ -151,7 +152,7 @@ def TaughtScenario(scenario: Scenario, record, *, contact_n=None):
         taught.initial_joint_angles_deg = [
             round(float(v), 5) for v in np.rad2deg(start.th)]
     if len(path) >= 2:
-        times = _shown_times(path, record.peak_speed, scenario.frm_ctrl.k_pr)
+        times = _shown_times(path, record.peak_speed)
         taught.target = Path(
             poses=[PoseOfFrame(pose.frame) for pose in path],
             times_s=[round(float(t), 4) for t in times])
@@ -175,7 +176,8 @@ def TaughtScenario(scenario: Scenario, record, *, contact_n=None):
     frames = ([start.frame] if start is not None else []) + \
         [pose.frame for pose in poses]
     taught.duration = _replay_duration(frames, taught, waypoints.dwell_time)
-    return taught, (f"{len(poses)} poses, no faster than "
+    return taught, (f"{len(poses)} pose{'s' if len(poses) != 1 else ''}, "
+                    f"no faster than "
                     f"{taught.frm_ctrl.v_m:g} mm/s")
 
 

@@ -14,9 +14,9 @@ from pa10drake.parameter_table import Parameter, ParameterTable
 # The hand counts as moving once it is this far (mm) or turned this much
 # (deg) from where it rested: the path starts there.
 MOTION_MM, MOTION_DEG = 0.5, 0.25
-# The hand's speed is smoothed over this (s) before its peak is kept: the
-# speed a person showed, not one step's jitter.
-SPEED_SMOOTHING_S = 0.1
+# The hand's speed is averaged over this (s) before its peak is kept: the
+# speed a person showed, not the arm's jolt under a sudden push.
+SPEED_WINDOW_S = 0.25
 # Slower than this (mm/s, frm_ctrl's combined measure) the hand is at rest.
 RESTING_MM_S = 1.0
 
@@ -63,8 +63,8 @@ class TeachRecord:
         self.previous = None  # the last update's
         self.last_moving = None  # the last update's while the hand moved
         self.moving = False  # in the last update
-        self.smoothed_speed = 0.0  # mm/s, frm_ctrl's combined measure
-        self.peak_speed = 0.0
+        self.recent = ()  # the tool point's travel (mm) in the window
+        self.peak_speed = 0.0  # mm/s, the tool point's
         self.force_sum = np.zeros(3)  # N·s since the last path pose
         self.force_time = 0.0  # s
 
@@ -94,8 +94,9 @@ class TeachRecorder(LeafSystem):
     ``path_every_deg`` (None: not that measure), a path pose each time the
     hand has travelled that far or turned that much since the last, and
     where it comes to rest and moves off again, from the pose it rested at
-    before it first moved; and the peak of the hand's
-    speed (frm_ctrl's measure: sqrt(v² + (k_pr ω)²), smoothed over 0.1 s).
+    before it first moved; and the peak of the tool point's speed,
+    averaged over 0.25 s. The hand rests while it moves slower than
+    1 mm/s in frm_ctrl's measure, sqrt(v² + (k_pr ω)²).
     ``RecordPose`` records the hand's pose now, ``DropLastPose`` forgets
     the last; ``Finish`` ends the path where the hand last moved. All of it
     is the TeachRecord in the context's abstract state.
@@ -203,9 +204,14 @@ class TeachRecorder(LeafSystem):
             np.linalg.norm(now.frame[9:] - previous.frame[9:]),
             params["k_pr"] * np.deg2rad(_turn_deg(previous.frame, now.frame)))
         speed = travel / self._period
-        smoothing = min(self._period / SPEED_SMOOTHING_S, 1.0)
-        record.smoothed_speed += smoothing * (speed - record.smoothed_speed)
-        record.peak_speed = max(record.peak_speed, record.smoothed_speed)
+        # The peak of the tool point's speed: the dynamic arm's tool wobbles
+        # in turn under a push, which frm_ctrl's measure would count.
+        window = max(int(round(SPEED_WINDOW_S / self._period)), 1)
+        record.recent = (record.recent + (np.linalg.norm(
+            now.frame[9:] - previous.frame[9:]),))[-window:]
+        if len(record.recent) == window:
+            record.peak_speed = max(record.peak_speed, sum(record.recent) /
+                                    (window * self._period))
         was_moving, record.moving = record.moving, speed > RESTING_MM_S
         if record.moving:
             record.last_moving = now
