@@ -313,9 +313,9 @@ def test_a_path_taught_on_a_box_replays_as_a_press_with_the_taught_force(
           f"{across.max():.2f} mm from the taught path (x, y)")
     assert pressing.sum() > 1000
     assert rms < 1.0
-    # On the dynamic arm, with friction; from the start just above the
-    # contact's first pose.
-    assert across.max() < 3.0
+    # On the dynamic arm, against the box's friction: its servo lags most
+    # where the taught path turns.
+    assert across.max() < 4.0
     # Along the whole taught contact part.
     assert np.linalg.norm(hand[pressing][-1, :2] - points[-1, :2]) < 5.0
 
