@@ -213,6 +213,9 @@ def _execute(args, scenario, *, command) -> int:
     from pa10drake.terminal import TerminalCommands
 
     hardware = isinstance(scenario.arm, HardwareArm)
+    if scenario.teach is not None and args.teach is None:
+        print(f"{command}: the scenario's teach: settings record only with "
+              f"--teach OUT.yaml", file=sys.stderr, flush=True)
     if args.teach is not None:
         folder = os.path.dirname(os.path.abspath(args.teach))
         if not (os.path.isdir(folder) and os.access(folder, os.W_OK)):

@@ -156,9 +156,20 @@ def TaughtScenario(scenario: Scenario, record, *, contact_n=None):
         taught.target = Path(
             poses=[PoseOfFrame(pose.frame) for pose in path],
             times_s=[round(float(t), 4) for t in times])
-        taught.duration = float(np.ceil(
-            times[-1] + 5.0 * scenario.frm_ctrl.k_pv + 3.0
-            + (CONTACT_SETTLE_S + 3.0 if contact else 0.0)))
+        if contact is None:
+            # The path, and frm_ctrl's settling at its end.
+            taught.duration = float(np.ceil(
+                times[-1] + 5.0 * scenario.frm_ctrl.k_pv + 3.0))
+        else:
+            # The tare, the approach (from just above the contact), the
+            # settling, the path, and two seconds: not a long hold at its
+            # end before the back-off.
+            task = taught.force_task
+            approach = (np.linalg.norm(path[0].frame[9:] - start.frame[9:])
+                        + 5.0) / task.approach_speed_mm_s
+            taught.duration = float(np.ceil(
+                (taught.force_sensor.tare_at_s or 0.0) + approach
+                + task.settle_s + times[-1] + 2.0))
         words = f"a path of {len(path)} poses over {times[-1]:.1f} s"
         if contact is not None:
             words += (f", pressing {contact.force_n:.1f} N along "
