@@ -76,9 +76,20 @@ def test_press_and_slide_over_lcm_holds_the_force(tmp_path):
     x = data["frame"][:, 9]
     assert x[-1] - x[np.searchsorted(t, contact)] == pytest.approx(
         200.0, abs=2.0)
+    # The diagram slides its target at 20 mm/s of its own time; the arm,
+    # the emulator in another process, follows it: frm_ctrl's lag k_pv·v
+    # (4 mm on a quiet machine), and what a busy VM starves the driver's
+    # loop of now and then (once in CI the arm fell 11 mm further behind
+    # over 8 s, a polyfit of it read 18.8 mm/s, and it caught up: the
+    # 200 mm all slid).
+    target = data["target"][:, 9]
     sliding = (t > contact + 4.0) & (t < contact + 10.0)
-    assert np.polyfit(t[sliding], x[sliding], 1)[0] == pytest.approx(
-        20.0, rel=0.05)
+    assert np.polyfit(t[sliding], target[sliding], 1)[0] == pytest.approx(
+        20.0, rel=0.01)
+    behind = np.abs(target[sliding] - x[sliding])
+    print(f"  the arm {behind.mean():.2f} mm from the sliding target on "
+          f"average, {behind.max():.2f} mm at most")
+    assert behind.max() < 20.0
     assert data["min_distance"].min() >= 20.0 - 1e-6
     assert np.all(data["stopped"] == 0)
     assert "force task: contact at" in output
