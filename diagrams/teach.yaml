@@ -1,5 +1,7 @@
 # Teach by showing (docs/teach.md): the dynamic arm under hand guiding, the
-# tool's turning held at the start's. In the page, ctrl-drag on the tool
+# tool's turning held where it starts (the pose sliders' target: on the real
+# arm the measured start, so nothing turns that nobody turned; the sliders
+# turn it on purpose). In the page, ctrl-drag on the tool
 # (Drake 1.56 or later) and the hand follows; press the page's "record
 # pose" button, the pad's A or Enter in the terminal for a pose. With
 # `teach:` the hand's path is recorded too.
@@ -12,7 +14,7 @@
 arm: !DynamicArm {}
 duration: 60.0
 initial_hand_pose: {xyz_mm: [950, 500, 400], rpy_deg: [0, 0, 75]}
-target: !Waypoints {poses: [{xyz_mm: [950, 500, 400], rpy_deg: [0, 0, 75]}]}
+target: !PoseTeleop {}
 tool: {xyz_mm: [0, 0, 150], rpy_deg: [0, 180, -45], mass_kg: 1.0, com_mm: [0, 0, 75]}
 force_task: !HandGuiding {}
 teach: {path_every_mm: 5, path_every_deg: 2}

@@ -354,8 +354,7 @@ def test_teach_settings_are_checked():
     assert "scenario: teach: path_every_mm must be > 0" in result.stderr
     # teach: without --teach records nothing, and says so.
     result = subprocess.run(
-        PA10DRAKE + ["sim", "diagrams/teach.yaml", "--no-meshcat",
-                     "--duration", "0.1"],
+        PA10DRAKE + ["sim", "diagrams/teach.yaml", "--duration", "0.1"],
         capture_output=True, text=True, timeout=120, cwd=REPO,
         stdin=subprocess.DEVNULL)
     assert result.returncode == 0, result.stderr
